@@ -278,39 +278,72 @@ fn count_negative_pivots(sym: &SymbolicCholesky<usize>, l_values: &[f64]) -> usi
     }
 }
 
-/// Per-thread element scratch. The element tangent is kept as nine `n_local x n_local`
-/// blocks `K^ij[a][b] = K[(a, i), (b, j)]`, each row contiguous in `b`, so that the
-/// innermost loops of the assembly run over contiguous memory.
+/// Per-thread element scratch. The element tangent is kept as the six blocks
+/// `K^ij[a][b] = K[(a, i), (b, j)]`, `i <= j` (the others are their transposes,
+/// `K^ji = (K^ij)^T`), each `n_local x n_pad` with rows contiguous in `b`. It is computed
+/// per element as one small matrix product per block,
+/// `K^ij = T^ij G` with `T^ij[a][(q, L)] = dv_q sum_K dR_a/dX_K A_iKjL(q)` and
+/// `G[(q, L)][b] = dR_b/dX_L(q)`, the sum running over the element's quadrature points
+/// and the three reference axes at once (rather than one rank-3 update per point), so
+/// that the element tangent stays in registers and cache while the products run.
 struct ElementScratch {
     ue: Vec<f64>,
     re: Vec<f64>,
     ke: Vec<f64>,
     ge: Vec<f64>,
     f: Vec<Mat3>,
-    /// `t[a][i][j][L] = dv sum_K dR_a/dX_K A_iKjL`.
-    ta: Vec<f64>,
-    /// The reference gradients of the current quadrature point, one array per component.
-    gx: Vec<f64>,
-    gy: Vec<f64>,
-    gz: Vec<f64>,
+    /// `T^ij`, six blocks of `n_local x 3 n_qp`.
+    tq: Vec<f64>,
+    /// `G`, `3 n_qp x n_pad`, zero-padded columns.
+    gq: Vec<f64>,
+    /// The volume gradient by component, `get[j][a] = ge[3 a + j]`.
+    get: Vec<f64>,
+    /// Row offsets of the scatter, one per local control point.
+    offsets: Vec<usize>,
     /// Per element of the part (in its order), at the last tangent assembly: the volume
     /// gradient `int cof(F) : grad R_a dV` and the mean dilatation `J_bar`.
     ge_store: Vec<f64>,
     jbar_store: Vec<f64>,
 }
 
+/// The `(i, j)`, `i <= j`, of the six stored blocks of the element tangent.
+const UPPER_BLOCKS: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+
+/// Index of block `(i, j)` in [`UPPER_BLOCKS`], with whether it is stored transposed
+/// (`i > j`).
+#[inline(always)]
+fn upper_block(i: usize, j: usize) -> (usize, bool) {
+    let (lo, hi, transposed) = if i <= j { (i, j, false) } else { (j, i, true) };
+    let idx = match (lo, hi) {
+        (0, 0) => 0,
+        (0, 1) => 1,
+        (0, 2) => 2,
+        (1, 1) => 3,
+        (1, 2) => 4,
+        _ => 5,
+    };
+    (idx, transposed)
+}
+
+/// Row length of the element tangent's blocks: `n_local` rounded up to a multiple of 4
+/// (whole SIMD lanes in the products).
+fn padded(nl: usize) -> usize {
+    nl.div_ceil(4) * 4
+}
+
 impl ElementScratch {
     fn new(nl: usize, n_qp: usize) -> Self {
+        let np = padded(nl);
         Self {
             ue: vec![0.0; 3 * nl],
             re: vec![0.0; 3 * nl],
-            ke: vec![0.0; 9 * nl * nl],
+            ke: vec![0.0; 6 * nl * np],
             ge: vec![0.0; 3 * nl],
             f: vec![[[0.0; 3]; 3]; n_qp],
-            ta: vec![0.0; 27 * nl],
-            gx: vec![0.0; nl],
-            gy: vec![0.0; nl],
-            gz: vec![0.0; nl],
+            tq: vec![0.0; 6 * nl * 3 * n_qp],
+            gq: vec![0.0; 3 * n_qp * np],
+            get: vec![0.0; 3 * nl],
+            offsets: vec![0; nl],
             ge_store: Vec::new(),
             jbar_store: Vec::new(),
         }
@@ -322,6 +355,74 @@ impl ElementScratch {
         s.jbar_store = vec![0.0; part.elements.len()];
         s
     }
+}
+
+/// `c[a][..] = sum_k t[a][k] g[k][..]` for `a < rows`: `t` is `rows x kq`, `g` is
+/// `kq x np` and `c` is `rows x np`, all row-major. Each row of `c` is accumulated in SIMD
+/// registers, up to eight vectors at a time, with fused multiply-adds.
+#[inline(always)]
+fn small_matmul<S: pulp::Simd>(
+    simd: S,
+    c: &mut [f64],
+    t: &[f64],
+    g: &[f64],
+    rows: usize,
+    kq: usize,
+    np: usize,
+) {
+    let lanes = std::mem::size_of::<S::f64s>() / std::mem::size_of::<f64>();
+    let (gv, _) = S::as_simd_f64s(g);
+    if lanes == 0 || !np.is_multiple_of(lanes) || gv.len() * lanes < kq * np {
+        for a in 0..rows {
+            for b in 0..np {
+                c[a * np + b] = (0..kq).map(|k| t[a * kq + k] * g[k * np + b]).sum();
+            }
+        }
+        return;
+    }
+    let nv = np / lanes;
+    for a in 0..rows {
+        let trow = &t[a * kq..(a + 1) * kq];
+        let crow = &mut c[a * np..(a + 1) * np];
+        let mut v0 = 0;
+        while nv - v0 >= 8 {
+            row_block::<S, 8>(simd, crow, trow, gv, nv, v0, lanes);
+            v0 += 8;
+        }
+        match nv - v0 {
+            1 => row_block::<S, 1>(simd, crow, trow, gv, nv, v0, lanes),
+            2 => row_block::<S, 2>(simd, crow, trow, gv, nv, v0, lanes),
+            3 => row_block::<S, 3>(simd, crow, trow, gv, nv, v0, lanes),
+            4 => row_block::<S, 4>(simd, crow, trow, gv, nv, v0, lanes),
+            5 => row_block::<S, 5>(simd, crow, trow, gv, nv, v0, lanes),
+            6 => row_block::<S, 6>(simd, crow, trow, gv, nv, v0, lanes),
+            7 => row_block::<S, 7>(simd, crow, trow, gv, nv, v0, lanes),
+            _ => {}
+        }
+    }
+}
+
+/// `W` vectors of one row of [`small_matmul`], from vector `v0` on.
+#[inline(always)]
+fn row_block<S: pulp::Simd, const W: usize>(
+    simd: S,
+    crow: &mut [f64],
+    trow: &[f64],
+    gv: &[S::f64s],
+    nv: usize,
+    v0: usize,
+    lanes: usize,
+) {
+    let mut acc = [simd.splat_f64s(0.0); W];
+    for (k, &tk) in trow.iter().enumerate() {
+        let tk = simd.splat_f64s(tk);
+        let gk = &gv[k * nv + v0..k * nv + v0 + W];
+        for v in 0..W {
+            acc[v] = simd.mul_add_e_f64s(tk, gk[v], acc[v]);
+        }
+    }
+    let (cv, _) = S::as_mut_simd_f64s(&mut crow[v0 * lanes..(v0 + W) * lanes]);
+    cv.copy_from_slice(&acc);
 }
 
 impl FemWorkspace {
@@ -517,13 +618,13 @@ impl pulp::WithSimd for AssemblePart<'_> {
     type Output = bool;
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) -> bool {
-        assemble_part(self)
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> bool {
+        assemble_part(simd, self)
     }
 }
 
 #[inline(always)]
-fn assemble_part(job: AssemblePart<'_>) -> bool {
+fn assemble_part<S: pulp::Simd>(simd: S, job: AssemblePart<'_>) -> bool {
     let AssemblePart {
         model,
         part,
@@ -540,6 +641,7 @@ fn assemble_part(job: AssemblePart<'_>) -> bool {
     let d = &model.disc;
     let nl = d.n_local;
     let nn = nl * nl;
+    let np = padded(nl);
     let mat = &model.material;
     let md = model.options.volumetric == Volumetric::MeanDilatation;
     let p0 = part.points.start;
@@ -560,9 +662,6 @@ fn assemble_part(job: AssemblePart<'_>) -> bool {
             s.ue[3 * l..3 * l + 3].copy_from_slice(&u[3 * cp..3 * cp + 3]);
         }
         s.re.iter_mut().for_each(|x| *x = 0.0);
-        if want_k {
-            s.ke.iter_mut().for_each(|x| *x = 0.0);
-        }
         // Deformation gradients and the element's mean dilatation.
         let mut vj = 0.0;
         for q in 0..d.n_qp {
@@ -653,36 +752,37 @@ fn assemble_part(job: AssemblePart<'_>) -> bool {
             if !want_k {
                 continue;
             }
+            // This point's columns of `T^ij` and rows of `G`.
+            let kq = 3 * d.n_qp;
             for l in 0..nl {
                 let gl = g[l];
-                s.gx[l] = gl[0];
-                s.gy[l] = gl[1];
-                s.gz[l] = gl[2];
-                let ta = &mut s.ta[27 * l..27 * l + 27];
-                for i in 0..3 {
-                    for jl in 0..9 {
-                        ta[9 * i + jl] = dv
-                            * (gl[0] * a[(3 * i) * 9 + jl]
-                                + gl[1] * a[(3 * i + 1) * 9 + jl]
-                                + gl[2] * a[(3 * i + 2) * 9 + jl]);
+                for (c, &gc) in gl.iter().enumerate() {
+                    s.gq[(3 * q + c) * np + l] = gc;
+                }
+                for (blk, &(i, j)) in UPPER_BLOCKS.iter().enumerate() {
+                    let t = &mut s.tq[(blk * nl + l) * kq + 3 * q..(blk * nl + l) * kq + 3 * q + 3];
+                    for (ll, tl) in t.iter_mut().enumerate() {
+                        *tl = dv
+                            * (gl[0] * a[(3 * i) * 9 + 3 * j + ll]
+                                + gl[1] * a[(3 * i + 1) * 9 + 3 * j + ll]
+                                + gl[2] * a[(3 * i + 2) * 9 + 3 * j + ll]);
                     }
                 }
             }
-            // K^ij[a][b] += sum_L t[a][i][j][L] dR_b/dX_L, for b >= a.
-            let (gx, gy, gz) = (&s.gx[..], &s.gy[..], &s.gz[..]);
-            for la in 0..nl {
-                let ta = &s.ta[27 * la..27 * la + 27];
-                for ij in 0..9 {
-                    let (t0, t1, t2) = (ta[3 * ij], ta[3 * ij + 1], ta[3 * ij + 2]);
-                    let row = &mut s.ke[ij * nn + la * nl + la..ij * nn + la * nl + nl];
-                    for ((k, x), (y, z)) in row
-                        .iter_mut()
-                        .zip(&gx[la..])
-                        .zip(gy[la..].iter().zip(&gz[la..]))
-                    {
-                        *k += t0 * x + t1 * y + t2 * z;
-                    }
-                }
+        }
+        if want_k {
+            // K^ij = T^ij G over all the element's points at once.
+            let kq = 3 * d.n_qp;
+            for blk in 0..6 {
+                small_matmul(
+                    simd,
+                    &mut s.ke[blk * nl * np..(blk + 1) * nl * np],
+                    &s.tq[blk * nl * kq..(blk + 1) * nl * kq],
+                    &s.gq,
+                    nl,
+                    kq,
+                    np,
+                );
             }
         }
         if md {
@@ -697,16 +797,20 @@ fn assemble_part(job: AssemblePart<'_>) -> bool {
             }
         }
         if md && want_k {
+            // The condensed pressure's rank-one term `U'' / V_e grad(J_bar) grad(J_bar)^T`.
             let c = ddu_md / d.element_volume[e];
-            for la in 0..nl {
-                for i in 0..3 {
+            for l in 0..nl {
+                for j in 0..3 {
+                    s.get[j * nl + l] = s.ge[3 * l + j];
+                }
+            }
+            for (blk, &(i, j)) in UPPER_BLOCKS.iter().enumerate() {
+                let gj = &s.get[j * nl..(j + 1) * nl];
+                for la in 0..nl {
                     let gi = c * s.ge[3 * la + i];
-                    for jj in 0..3 {
-                        let row = &mut s.ke
-                            [(3 * i + jj) * nn + la * nl..(3 * i + jj) * nn + la * nl + nl];
-                        for lb in la..nl {
-                            row[lb] += gi * s.ge[3 * lb + jj];
-                        }
+                    let row = &mut s.ke[(blk * nl + la) * np..(blk * nl + la) * np + nl];
+                    for (k, &g) in row.iter_mut().zip(gj) {
+                        *k += gi * g;
                     }
                 }
             }
@@ -727,19 +831,26 @@ fn assemble_part(job: AssemblePart<'_>) -> bool {
                 if !owned(ca) {
                     continue;
                 }
-                for lb in 0..nl {
-                    let p3 = 3 * pos[la * nl + lb] as usize;
-                    // Column (a, i), rows (b, j): K[(b, j), (a, i)] = K[(a, i), (b, j)],
-                    // read from the upper block triangle (b >= a) or its transpose.
-                    for i in 0..3 {
-                        let base = cp_[3 * ca + i] + p3 - v_base;
-                        for jj in 0..3 {
-                            let v = if lb >= la {
-                                s.ke[(3 * i + jj) * nn + la * nl + lb]
-                            } else {
-                                s.ke[(3 * jj + i) * nn + lb * nl + la]
-                            };
-                            vals[base + jj] += v;
+                // Row offsets (within a column of control point `ca`) of the blocks of
+                // the element's control points.
+                for (o, &p) in s.offsets.iter_mut().zip(&pos[la * nl..(la + 1) * nl]) {
+                    *o = 3 * p as usize;
+                }
+                // Column (a, i), rows (b, j): K[(b, j), (a, i)] = K[(a, i), (b, j)], read
+                // from the stored block (i, j) or, for i > j, the transpose of (j, i).
+                for i in 0..3 {
+                    let col = &mut vals[cp_[3 * ca + i] - v_base..cp_[3 * ca + i + 1] - v_base];
+                    for jj in 0..3 {
+                        let (blk, transposed) = upper_block(i, jj);
+                        if transposed {
+                            for (lb, &o) in s.offsets.iter().enumerate() {
+                                col[o + jj] += s.ke[(blk * nl + lb) * np + la];
+                            }
+                        } else {
+                            let krow = &s.ke[(blk * nl + la) * np..(blk * nl + la) * np + nl];
+                            for (&o, &k) in s.offsets.iter().zip(krow) {
+                                col[o + jj] += k;
+                            }
                         }
                     }
                 }
