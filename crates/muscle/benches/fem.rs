@@ -8,7 +8,8 @@
 //! - one assembly of the residual and tangent, and of the residual alone;
 //! - one `L D L^T` factorisation and solve of the tangent is inside each Newton iteration.
 //!
-//! Newton iterations per load step are printed before the timings. Run with
+//! Newton iterations (tangent assembly and factorisation) and chord iterations (the last
+//! factorisation reused) per load step are printed before the timings. Run with
 //! `cargo bench -p muscle --bench fem`.
 
 use std::hint::black_box;
@@ -44,13 +45,15 @@ fn bench(c: &mut Criterion) {
         eprintln!(
             "biceps {} control points, {} DOFs, {} elements, {name} quadrature ({} points \
              each): rest -> 110 % stretch at 50 % activation in {} load steps, Newton \
-             iterations per step {:?}, indefinite tangents {}, tension {:.2} N",
+             iterations per step {:?} (and chord iterations {:?}), indefinite tangents {}, \
+             tension {:.2} N",
             model.solid.n_points(),
             model.n_dofs(),
             model.disc.n_elements,
             model.disc.n_qp,
             report.load_steps,
             report.iterations_per_step,
+            report.chord_iterations_per_step,
             report.indefinite_factorisations,
             p.tension_n(&ws)
         );
@@ -75,8 +78,12 @@ fn bench(c: &mut Criterion) {
             solve(model, &mut ws, &target),
         );
         eprintln!(
-            "  in two solves: stretch {:?}, then activation {:?} Newton iterations per step",
-            r1.iterations_per_step, r2.iterations_per_step
+            "  in two solves: stretch {:?} ({:?}), then activation {:?} ({:?}) Newton (chord) \
+             iterations per step",
+            r1.iterations_per_step,
+            r1.chord_iterations_per_step,
+            r2.iterations_per_step,
+            r2.chord_iterations_per_step
         );
         group.bench_function(
             format!("biceps_2000cp_{name}_solve_stretch110_then_act50"),

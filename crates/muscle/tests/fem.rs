@@ -305,10 +305,12 @@ fn mms_f(x: [f64; 3]) -> [[f64; 3]; 3] {
 fn mms_error(n: usize, quadrature: Quadrature) -> (f64, Vec<f64>) {
     let mat = MuscleMaterial::neo_hookean(1.0, 3.0);
     let solid = block([1.0; 3], 2, [n; 3]).expect("block");
+    // Plain Newton (no chord iterations), whose order of convergence the test measures.
     let options = FemOptions {
         volumetric: Volumetric::Pointwise,
         load_steps: 1,
         quadrature,
+        chord_ratio: 0.0,
         ..FemOptions::default()
     };
     let probe = FemModel::new(solid.clone(), 0, mat, options, &[]).expect("model");
@@ -611,6 +613,40 @@ fn activated_biceps_converges_with_both_rules_and_they_agree() {
     assert!(
         (tensions[0] - tensions[1]).abs() < 0.01 * tensions[0],
         "full and reduced rules: {tensions:?} N"
+    );
+}
+
+#[test]
+fn chord_iterations_reach_the_plain_newton_solution() {
+    // Chord iterations (steps from the last factorisation) change the path, not the
+    // solution: the activated biceps solved with and without them agrees to the solver's
+    // tolerance, and the chord solve spends fewer factorisations.
+    let entry = MuscleEntry::by_name("biceps_long").expect("known");
+    let mut runs = Vec::new();
+    for chord_ratio in [0.0, 0.5] {
+        let m = build_fusiform(&entry.spec(2, 12)).expect("solid");
+        let options = FemOptions {
+            quadrature: Quadrature::Reduced,
+            chord_ratio,
+            ..FemOptions::default()
+        };
+        let p = MuscleProblem::new(m, MuscleMaterial::default(), options).expect("model");
+        let mut ws = FemWorkspace::new(&p.model);
+        let report = solve(&p.model, &mut ws, &p.load_case(1.1, 0.5));
+        assert_eq!(report.status, SolveStatus::Converged, "{report:?}");
+        runs.push((p.tension_n(&ws), report));
+    }
+    let (t_newton, plain) = &runs[0];
+    let (t_chord, chord) = &runs[1];
+    assert_eq!(plain.chord_iterations(), 0, "{plain:?}");
+    assert!(chord.chord_iterations() > 0, "{chord:?}");
+    assert!(
+        chord.newton_iterations() < plain.newton_iterations(),
+        "factorisations: {chord:?} against {plain:?}"
+    );
+    assert!(
+        (t_newton - t_chord).abs() < 1e-6 * t_newton,
+        "tensions {t_newton} and {t_chord} N"
     );
 }
 

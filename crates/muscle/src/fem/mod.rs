@@ -78,6 +78,9 @@ pub struct FemOptions {
     pub max_line_search: usize,
     /// Quadrature rule.
     pub quadrature: Quadrature,
+    /// A chord iteration (the step from the last factorisation) is kept if it reduces the
+    /// residual's norm to this fraction or less; `0` turns chord iterations off.
+    pub chord_ratio: f64,
 }
 
 impl Default for FemOptions {
@@ -90,6 +93,7 @@ impl Default for FemOptions {
             rtol: 1e-9,
             max_line_search: 8,
             quadrature: Quadrature::Full,
+            chord_ratio: 0.5,
         }
     }
 }

@@ -16,7 +16,8 @@
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::cholesky::{
-    SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering, factorize_symbolic_cholesky,
+    LdltRef, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky,
 };
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
@@ -56,6 +57,9 @@ pub struct SolveReport {
     pub load_steps: usize,
     /// Newton iterations (tangent assemblies and factorisations) of each accepted step.
     pub iterations_per_step: Vec<usize>,
+    /// Chord iterations (residual assemblies and solves with the last factorisation) of
+    /// each accepted step.
+    pub chord_iterations_per_step: Vec<usize>,
     /// Free-DOF residual norms (N) of the last accepted step, one per iteration, the
     /// first being the residual after the step's first Newton update.
     pub last_step_residuals: Vec<f64>,
@@ -80,6 +84,11 @@ impl SolveReport {
     /// Total Newton iterations.
     pub fn newton_iterations(&self) -> usize {
         self.iterations_per_step.iter().sum()
+    }
+
+    /// Total chord iterations.
+    pub fn chord_iterations(&self) -> usize {
+        self.chord_iterations_per_step.iter().sum()
     }
 }
 
@@ -124,6 +133,8 @@ pub struct FemWorkspace {
 struct Cholesky {
     symbolic: Option<SymbolicCholesky<usize>>,
     l_values: Vec<f64>,
+    /// Which factors `l_values` holds, if any.
+    factored: Option<Factored>,
     stack: MemBuffer,
     /// Right-hand side and residual of the iterative refinement.
     b: Vec<f64>,
@@ -152,6 +163,7 @@ impl Cholesky {
         Self {
             symbolic,
             l_values,
+            factored: None,
             stack,
             b: vec![0.0; n],
             r: vec![0.0; n],
@@ -165,6 +177,7 @@ impl Cholesky {
             return false;
         };
         let n = rhs.len();
+        self.factored = None;
         let Ok(llt) = sym.factorize_numeric_llt(
             &mut self.l_values,
             a,
@@ -176,12 +189,39 @@ impl Cholesky {
         ) else {
             return false;
         };
+        self.factored = Some(Factored::Llt);
         llt.solve_in_place_with_conj(
             Conj::No,
             faer::MatMut::from_column_major_slice_mut(rhs, n, 1),
             Par::Seq,
             MemStack::new(&mut self.stack),
         );
+        true
+    }
+
+    /// Solves with the factors of the last successful [`Self::factor_solve`] or
+    /// [`Self::factor_solve_ldlt`] (whichever ran last), in place; `false` if there are none.
+    fn solve_again(&mut self, rhs: &mut [f64]) -> bool {
+        let (Some(sym), Some(kind)) = (&self.symbolic, self.factored) else {
+            return false;
+        };
+        let n = rhs.len();
+        let rhs = faer::MatMut::from_column_major_slice_mut(rhs, n, 1);
+        let stack = MemStack::new(&mut self.stack);
+        match kind {
+            Factored::Llt => LltRef::new(sym, &self.l_values).solve_in_place_with_conj(
+                Conj::No,
+                rhs,
+                Par::Seq,
+                stack,
+            ),
+            Factored::Ldlt => LdltRef::new(sym, &self.l_values).solve_in_place_with_conj(
+                Conj::No,
+                rhs,
+                Par::Seq,
+                stack,
+            ),
+        }
         true
     }
 
@@ -198,6 +238,7 @@ impl Cholesky {
     ) -> Option<usize> {
         let sym = self.symbolic.as_ref()?;
         let n = rhs.len();
+        self.factored = None;
         let ldlt = sym
             .factorize_numeric_ldlt(
                 &mut self.l_values,
@@ -245,8 +286,16 @@ impl Cholesky {
         if !accurate {
             return None;
         }
+        self.factored = Some(Factored::Ldlt);
         Some(count_negative_pivots(sym, &self.l_values))
     }
+}
+
+/// The kind of factors held by [`Cholesky`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Factored {
+    Llt,
+    Ldlt,
 }
 
 /// Negative entries of `D` in the `L D L^T` factors `l_values` (faer stores `D` on the
@@ -789,9 +838,10 @@ fn assemble_part<S: pulp::Simd>(simd: S, job: AssemblePart<'_>) -> bool {
             for (r, g) in s.re.iter_mut().zip(&s.ge) {
                 *r += c0 * g;
             }
-            // Stored at a tangent assembly (for the pressure step) and in the displacement
-            // form (for `sync_pressure`).
-            if (want_k || state.is_none()) && part.owner_of(e) {
+            // Stored at every assembly, for the pressure step of the next Newton or chord
+            // iteration (the last assembly is that of the current point) and for
+            // `sync_pressure`.
+            if part.owner_of(e) {
                 s.ge_store[idx * 3 * nl..(idx + 1) * 3 * nl].copy_from_slice(&s.ge);
                 s.jbar_store[idx] = jbar;
             }
@@ -982,6 +1032,7 @@ pub fn solve(model: &FemModel, ws: &mut FemWorkspace, target: &LoadCase) -> Solv
         status: SolveStatus::InvalidInput,
         load_steps: 0,
         iterations_per_step: Vec::new(),
+        chord_iterations_per_step: Vec::new(),
         last_step_residuals: Vec::new(),
         residual_n: f64::NAN,
         cuts: 0,
@@ -1020,7 +1071,8 @@ pub fn solve(model: &FemModel, ws: &mut FemWorkspace, target: &LoadCase) -> Solv
             Ok((iters, history)) => {
                 t_done = t;
                 report.load_steps += 1;
-                report.iterations_per_step.push(iters);
+                report.iterations_per_step.push(iters.newton);
+                report.chord_iterations_per_step.push(iters.chord);
                 report.residual_n = history.last().copied().unwrap_or(0.0);
                 report.last_step_residuals = history;
                 cuts_in_row = 0;
@@ -1066,16 +1118,32 @@ const SHORT_STEP: f64 = 0.2;
 /// Short Newton iterations in a row after which a load step is given up (and halved).
 const MAX_SHORT_STEPS: usize = 3;
 
-/// One load step to load fraction `t`; returns the iteration count and residual history.
+/// Iterations of one load step: Newton iterations (each with a tangent assembly and a
+/// factorisation) and chord iterations (with the last factorisation).
+#[derive(Debug, Clone, Copy, Default)]
+struct StepIterations {
+    newton: usize,
+    chord: usize,
+}
+
+/// One load step to load fraction `t`; returns the iteration counts and residual history.
 ///
-/// Each iteration assembles the residual and the exact tangent at the current point and
-/// solves with `L D L^T` of it (exact Newton, whether or not the tangent is definite).
+/// Each Newton iteration assembles the residual and the exact tangent at the current point
+/// and solves with `L D L^T` of it (exact Newton, whether or not the tangent is definite).
 /// Where that fails (a vanishing pivot), the tangent is assembled again without the
 /// pressure's geometric term ([`TangentMode::WithoutPressureGeometric`]) and factorised by
 /// Cholesky, with a Levenberg-Marquardt shift if need be; LU is the last resort. The step is
 /// damped by a backtracking line search on the free residual's norm, whose trials assemble
 /// the residual only; the first iterate of a load step and those that move the supports
 /// take any finite residual.
+///
+/// Between Newton iterations, once the supports are in place, a chord iteration is tried
+/// first: the step from the last factorisation, kept if it reduces the residual's norm by
+/// the factor [`FemOptions::chord_ratio`] at least; it costs a residual assembly and a
+/// triangular solve, against a tangent assembly and a factorisation. Near the solution the
+/// tangent changes little from one iterate to the next, and chord steps do most of the work
+/// (the method of tangent reuse of Shamanskii; Kelley, *Solving Nonlinear Equations with
+/// Newton's Method*, SIAM 2003, Sec. 2.3).
 fn newton_step(
     model: &FemModel,
     ws: &mut FemWorkspace,
@@ -1083,7 +1151,7 @@ fn newton_step(
     start_u: &[f64],
     t: f64,
     report: &mut SolveReport,
-) -> Result<(usize, Vec<f64>), Vec<f64>> {
+) -> Result<(StepIterations, Vec<f64>), Vec<f64>> {
     let opts = model.options;
     let fixed = &model.fixed;
     let n = model.n_dofs();
@@ -1093,7 +1161,16 @@ fn newton_step(
     let volume: f64 = model.disc.element_volume.iter().sum();
     let mut scale = model.material.mu_pa.max(1e-12) * volume.cbrt().powi(2);
     let mut short_steps = 0;
-    for it in 0..opts.max_newton {
+    let mut iters = StepIterations::default();
+    // Whether the factors in the workspace are of a tangent of this load step (LU is not
+    // reused).
+    let mut have_factors = false;
+    // Iterations in all (Newton and chord), bounded in case chord steps keep succeeding by
+    // tiny margins.
+    for it in 0..4 * opts.max_newton {
+        if iters.newton >= opts.max_newton {
+            break;
+        }
         // The supports' remaining way to their targets, entered through the linearisation:
         // `K_ff du_f = -(R_f + K_fd du_d)`. The line search scales the whole step, supports
         // included, so a step cut short leaves part of the way for the next iteration.
@@ -1105,6 +1182,24 @@ fn newton_step(
             };
         }
         let moves_supports = ws.ddu.iter().any(|v| v.abs() > 1e-15);
+        // After the first iteration, `ws.residual` is the residual at `ws.u` (the accepted
+        // trial of the last line search).
+        if it > 0 {
+            let r_norm = norm_free(&ws.residual, fixed);
+            scale = scale.max(r_norm).max(norm_fixed(&ws.residual, fixed));
+            history.push(r_norm);
+            if !moves_supports && r_norm <= opts.rtol * scale {
+                return Ok((iters, history));
+            }
+            if !moves_supports
+                && have_factors
+                && opts.chord_ratio > 0.0
+                && chord_iteration(model, ws, r_norm)
+            {
+                iters.chord += 1;
+                continue;
+            }
+        }
         let mut mode = TangentMode::Exact;
         let mut r_norm = 0.0;
         let mut solved = None;
@@ -1127,12 +1222,6 @@ fn newton_step(
             if attempt == 0 {
                 r_norm = norm_free(&ws.residual, fixed);
                 scale = scale.max(r_norm).max(norm_fixed(&ws.residual, fixed));
-                if it > 0 {
-                    history.push(r_norm);
-                    if !moves_supports && r_norm <= opts.rtol * scale {
-                        return Ok((it, history));
-                    }
-                }
             }
             // Right-hand side.
             for i in 0..n {
@@ -1169,9 +1258,11 @@ fn newton_step(
             history.push(f64::NAN);
             return Err(history);
         };
+        iters.newton += 1;
         if used_lu {
             report.lu_factorisations += 1;
         }
+        have_factors = !used_lu;
         for i in 0..n {
             if fixed[i] {
                 ws.du[i] = ws.ddu[i];
@@ -1182,25 +1273,7 @@ fn newton_step(
         let mut step = 1.0;
         let mut accepted = false;
         for _ in 0..=opts.max_line_search {
-            for i in 0..n {
-                ws.u_trial[i] = ws.u[i] + step * ws.du[i];
-            }
-            for e in 0..ws.theta.len() {
-                ws.theta_trial[e] = ws.theta[e] + step * ws.d_theta[e];
-                ws.pressure_trial[e] = ws.pressure[e] + step * ws.d_pressure[e];
-            }
-            let ok = assemble_with(
-                model,
-                &ws.u_trial,
-                Some((&ws.theta_trial, &ws.pressure_trial)),
-                ws.activation,
-                ws.load_factor,
-                &ws.f_ext,
-                &mut ws.r_trial,
-                None,
-                mode,
-                &mut ws.scratch,
-            );
+            let ok = residual_trial(model, ws, step, mode);
             if ok {
                 let rt = norm_free(&ws.r_trial, fixed);
                 // The load step's first iterate (the predictor of the new load) and the
@@ -1226,12 +1299,68 @@ fn newton_step(
         if short_steps >= MAX_SHORT_STEPS {
             return Err(history);
         }
-        std::mem::swap(&mut ws.u, &mut ws.u_trial);
-        std::mem::swap(&mut ws.residual, &mut ws.r_trial);
-        std::mem::swap(&mut ws.theta, &mut ws.theta_trial);
-        std::mem::swap(&mut ws.pressure, &mut ws.pressure_trial);
+        accept_trial(ws);
     }
     Err(history)
+}
+
+/// Assembles the residual at the trial point `u + step du` (with the three-field state
+/// moved alike) into `ws.r_trial`; `false` if an element inverts there.
+fn residual_trial(model: &FemModel, ws: &mut FemWorkspace, step: f64, mode: TangentMode) -> bool {
+    for i in 0..ws.u.len() {
+        ws.u_trial[i] = ws.u[i] + step * ws.du[i];
+    }
+    for e in 0..ws.theta.len() {
+        ws.theta_trial[e] = ws.theta[e] + step * ws.d_theta[e];
+        ws.pressure_trial[e] = ws.pressure[e] + step * ws.d_pressure[e];
+    }
+    assemble_with(
+        model,
+        &ws.u_trial,
+        Some((&ws.theta_trial, &ws.pressure_trial)),
+        ws.activation,
+        ws.load_factor,
+        &ws.f_ext,
+        &mut ws.r_trial,
+        None,
+        mode,
+        &mut ws.scratch,
+    )
+}
+
+/// Makes the trial point of the last [`residual_trial`] the current one.
+fn accept_trial(ws: &mut FemWorkspace) {
+    std::mem::swap(&mut ws.u, &mut ws.u_trial);
+    std::mem::swap(&mut ws.residual, &mut ws.r_trial);
+    std::mem::swap(&mut ws.theta, &mut ws.theta_trial);
+    std::mem::swap(&mut ws.pressure, &mut ws.pressure_trial);
+}
+
+/// One chord iteration (supports in place): the step `-K_old^-1 R` from the factors of the
+/// last Newton iteration, taken whole if it reduces the residual's norm below
+/// `chord_ratio r_norm`; returns whether it was taken (if not, the state is unchanged).
+fn chord_iteration(model: &FemModel, ws: &mut FemWorkspace, r_norm: f64) -> bool {
+    let fixed = &model.fixed;
+    for i in 0..ws.du.len() {
+        ws.du[i] = if fixed[i] { 0.0 } else { -ws.residual[i] };
+    }
+    if !ws.cholesky.solve_again(&mut ws.du) || ws.du.iter().any(|v| !v.is_finite()) {
+        return false;
+    }
+    for i in 0..ws.du.len() {
+        if fixed[i] {
+            ws.du[i] = 0.0;
+        }
+    }
+    pressure_step(model, ws);
+    if !residual_trial(model, ws, 1.0, TangentMode::Exact) {
+        return false;
+    }
+    if norm_free(&ws.r_trial, fixed) > model.options.chord_ratio * r_norm {
+        return false;
+    }
+    accept_trial(ws);
+    true
 }
 
 /// The element updates of the three-field form from a displacement step `du`:
