@@ -261,13 +261,7 @@ impl Cholesky {
         let b_norm = self.b.iter().map(|v| v * v).sum::<f64>().sqrt();
         let mut accurate = false;
         for _ in 0..3 {
-            self.r.copy_from_slice(&self.b);
-            for col in 0..n {
-                let x = rhs[col];
-                for k in col_ptr[col]..col_ptr[col + 1] {
-                    self.r[row_idx[k]] -= val[k] * x;
-                }
-            }
+            symmetric_residual(col_ptr, row_idx, val, rhs, &self.b, &mut self.r);
             let r_norm = self.r.iter().map(|v| v * v).sum::<f64>().sqrt();
             if r_norm <= 1e-10 * b_norm {
                 accurate = true;
@@ -289,6 +283,34 @@ impl Cholesky {
         self.factored = Some(Factored::Ldlt);
         Some(count_negative_pivots(sym, &self.l_values))
     }
+}
+
+/// `r = b - A x` for a symmetric `A` in full CSC storage, row `i` of `A x` read from
+/// column `i` (a gather, without write conflicts), the rows split between two threads.
+fn symmetric_residual(
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    val: &[f64],
+    x: &[f64],
+    b: &[f64],
+    r: &mut [f64],
+) {
+    let rows = |first: usize, out: &mut [f64]| {
+        for (k, ri) in out.iter_mut().enumerate() {
+            let col = first + k;
+            let mut acc = b[col];
+            for s in col_ptr[col]..col_ptr[col + 1] {
+                acc -= val[s] * x[row_idx[s]];
+            }
+            *ri = acc;
+        }
+    };
+    let half = r.len() / 2;
+    let (lo, hi) = r.split_at_mut(half);
+    std::thread::scope(|scope| {
+        scope.spawn(|| rows(half, hi));
+        rows(0, lo);
+    });
 }
 
 /// The kind of factors held by [`Cholesky`].
