@@ -371,7 +371,7 @@ struct ElementScratch {
     get: Vec<f64>,
     /// Row offsets of the scatter, one per local control point.
     offsets: Vec<usize>,
-    /// Per element of the part (in its order), at the last tangent assembly: the volume
+    /// Per element of the part (in its order), at the last assembly: the volume
     /// gradient `int cof(F) : grad R_a dV` and the mean dilatation `J_bar`.
     ge_store: Vec<f64>,
     jbar_store: Vec<f64>,
