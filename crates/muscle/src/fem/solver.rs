@@ -176,27 +176,23 @@ impl Cholesky {
         let Some(sym) = &self.symbolic else {
             return false;
         };
-        let n = rhs.len();
         self.factored = None;
-        let Ok(llt) = sym.factorize_numeric_llt(
-            &mut self.l_values,
-            a,
-            Side::Lower,
-            Default::default(),
-            Par::Seq,
-            MemStack::new(&mut self.stack),
-            Default::default(),
-        ) else {
+        if sym
+            .factorize_numeric_llt(
+                &mut self.l_values,
+                a,
+                Side::Lower,
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut self.stack),
+                Default::default(),
+            )
+            .is_err()
+        {
             return false;
-        };
+        }
         self.factored = Some(Factored::Llt);
-        llt.solve_in_place_with_conj(
-            Conj::No,
-            faer::MatMut::from_column_major_slice_mut(rhs, n, 1),
-            Par::Seq,
-            MemStack::new(&mut self.stack),
-        );
-        true
+        self.solve_again(rhs)
     }
 
     /// Solves with the factors of the last successful [`Self::factor_solve`] or
@@ -237,26 +233,20 @@ impl Cholesky {
         rhs: &mut [f64],
     ) -> Option<usize> {
         let sym = self.symbolic.as_ref()?;
-        let n = rhs.len();
         self.factored = None;
-        let ldlt = sym
-            .factorize_numeric_ldlt(
-                &mut self.l_values,
-                a,
-                Side::Lower,
-                Default::default(),
-                Par::Seq,
-                MemStack::new(&mut self.stack),
-                Default::default(),
-            )
-            .ok()?;
-        self.b.copy_from_slice(rhs);
-        ldlt.solve_in_place_with_conj(
-            Conj::No,
-            faer::MatMut::from_column_major_slice_mut(rhs, n, 1),
+        sym.factorize_numeric_ldlt(
+            &mut self.l_values,
+            a,
+            Side::Lower,
+            Default::default(),
             Par::Seq,
             MemStack::new(&mut self.stack),
-        );
+            Default::default(),
+        )
+        .ok()?;
+        self.factored = Some(Factored::Ldlt);
+        self.b.copy_from_slice(rhs);
+        self.solve_again(rhs);
         let (col_ptr, row_idx, val) = (a.col_ptr(), a.row_idx(), a.val());
         let b_norm = self.b.iter().map(|v| v * v).sum::<f64>().sqrt();
         let mut accurate = false;
@@ -267,20 +257,18 @@ impl Cholesky {
                 accurate = true;
                 break;
             }
-            ldlt.solve_in_place_with_conj(
-                Conj::No,
-                faer::MatMut::from_column_major_slice_mut(&mut self.r, n, 1),
-                Par::Seq,
-                MemStack::new(&mut self.stack),
-            );
-            for (x, d) in rhs.iter_mut().zip(&self.r) {
+            let mut r = std::mem::take(&mut self.r);
+            self.solve_again(&mut r);
+            for (x, d) in rhs.iter_mut().zip(&r) {
                 *x += d;
             }
+            self.r = r;
         }
         if !accurate {
+            self.factored = None;
             return None;
         }
-        self.factored = Some(Factored::Ldlt);
+        let sym = self.symbolic.as_ref()?;
         Some(count_negative_pivots(sym, &self.l_values))
     }
 }
