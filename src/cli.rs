@@ -163,6 +163,12 @@ enum Command {
         /// cost; needs at least 2 cross spans).
         #[arg(long, default_value = "full")]
         quadrature: String,
+        /// Volumetric (incompressibility) term: `mean-dilatation` (the element's mean
+        /// volume) or `pointwise` (a penalty at every Gauss point; keeps `det F` near 1
+        /// everywhere, solved from a fibre-bundle prediction; best with `--quadrature
+        /// reduced`).
+        #[arg(long, default_value = "mean-dilatation")]
+        volumetric: String,
         /// Save the curves as CSV.
         #[arg(long)]
         csv: Option<PathBuf>,
@@ -520,6 +526,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             stretch,
             mesh,
             quadrature,
+            volumetric,
             csv,
             png,
             json,
@@ -529,6 +536,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             &stretch,
             &mesh,
             &quadrature,
+            &volumetric,
             csv.as_deref(),
             png.as_deref(),
             json,

@@ -9,7 +9,7 @@ use muscle::fem::force_length::{
     ForceLengthPoint, MuscleProblem, force_length_curves_with_progress,
 };
 use muscle::fem::fusiform::{MuscleEntry, build_fusiform};
-use muscle::fem::{FemOptions, MuscleMaterial, Quadrature};
+use muscle::fem::{FemOptions, MuscleMaterial, Quadrature, Volumetric};
 use serde::Serialize;
 
 use crate::io::write_atomic;
@@ -90,6 +90,7 @@ pub fn run(
     stretch: &str,
     mesh: &str,
     quadrature: &str,
+    volumetric: &str,
     csv: Option<&Path>,
     png_path: Option<&Path>,
     json: bool,
@@ -107,8 +108,14 @@ pub fn run(
         "reduced" => Quadrature::Reduced,
         other => bail!("--quadrature must be full or reduced, got {other:?}"),
     };
+    let volumetric = match volumetric {
+        "mean-dilatation" => Volumetric::MeanDilatation,
+        "pointwise" => Volumetric::Pointwise,
+        other => bail!("--volumetric must be mean-dilatation or pointwise, got {other:?}"),
+    };
     let options = FemOptions {
         quadrature,
+        volumetric,
         ..FemOptions::default()
     };
     let problem = MuscleProblem::new(muscle, MuscleMaterial::default(), options)?;

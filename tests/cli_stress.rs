@@ -99,6 +99,10 @@ fn stress_bad_input_is_a_clear_error() {
             "--quadrature",
         ),
         (
+            vec!["stress", "--muscle", "biceps_long", "--volumetric", "mixed"],
+            "--volumetric",
+        ),
+        (
             // One span across: the reduced rule is refused.
             vec![
                 "stress",
@@ -155,6 +159,54 @@ fn stress_with_the_reduced_rule_matches_the_full_one() {
         assert!(
             (f - r).abs() < 0.02 * f,
             "full {full:?} N, reduced {reduced:?} N"
+        );
+    }
+}
+
+#[test]
+fn stress_with_the_pointwise_penalty_matches_the_mean_dilatation() {
+    // The two volumetric terms on a 4 x 4 x 26 solid, reduced rule: the same forces within
+    // 1 % at rest length and at 110 %, activated to 50 % (the pointwise penalty's solves
+    // start from the fibre-bundle prediction where continuation from rest fails).
+    let run = |volumetric: &str| {
+        let out = mannequin(&[
+            "stress",
+            "--muscle",
+            "biceps_long",
+            "--activation",
+            "0.5",
+            "--stretch",
+            "1.0:1.1:2",
+            "--mesh",
+            "2x24",
+            "--quadrature",
+            "reduced",
+            "--volumetric",
+            volumetric,
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        v["points"]
+            .as_array()
+            .expect("points")
+            .iter()
+            .map(|p| {
+                assert_eq!(p["converged"], true, "{p}");
+                p["active_force_n"].as_f64().expect("force")
+            })
+            .collect::<Vec<f64>>()
+    };
+    let (md, pw) = (run("mean-dilatation"), run("pointwise"));
+    assert_eq!(md.len(), 2);
+    for (m, p) in md.iter().zip(&pw) {
+        assert!(
+            (m - p).abs() < 0.01 * m,
+            "mean dilatation {md:?} N, pointwise {pw:?} N"
         );
     }
 }

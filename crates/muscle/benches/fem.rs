@@ -1,9 +1,13 @@
 //! Muscle-stress benchmark on the biceps long head (arm26 belly length and PCSA, see
 //! `muscle::fem::fusiform`), both end faces clamped, quadratic NURBS solid of
 //! 5 x 5 x 80 = 2,000 control points (6,000 DOFs, 702 elements):
-//! - one quasi-static solve from the rest state to 110 % stretch at 50 % activation (load
-//!   stepping, Newton with line search), with the reduced quadrature (2 x 2 x 2 points per
-//!   element) and with the default full one (3 x 3 x 3);
+//! - one quasi-static solve of the state at 110 % stretch and 50 % activation with the
+//!   pointwise volumetric penalty and the reduced quadrature (2 x 2 x 2 points per
+//!   element), from the fibre-bundle prediction (`MuscleProblem::solve_state`; the
+//!   prediction is made inside the timed solve);
+//! - the same state with the mean dilatation, solved from the rest state (load stepping,
+//!   Newton with line search), with the reduced quadrature and with the default full one
+//!   (3 x 3 x 3);
 //! - the same end state reached in two solves, passive stretch then activation;
 //! - one assembly of the residual and tangent, and of the residual alone;
 //! - one `L D L^T` factorisation and solve of the tangent is inside each Newton iteration.
@@ -18,14 +22,15 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use muscle::fem::force_length::MuscleProblem;
 use muscle::fem::fusiform::{MuscleEntry, build_fusiform};
 use muscle::fem::{
-    FemOptions, FemWorkspace, MuscleMaterial, Quadrature, SolveStatus, assemble, solve,
+    FemOptions, FemWorkspace, MuscleMaterial, Quadrature, SolveStatus, Volumetric, assemble, solve,
 };
 
-fn problem(quadrature: Quadrature) -> MuscleProblem {
+fn problem(volumetric: Volumetric, quadrature: Quadrature) -> MuscleProblem {
     let entry = MuscleEntry::by_name("biceps_long").expect("in the catalogue");
     let muscle = build_fusiform(&entry.spec(3, 78)).expect("the solid builds");
     assert!(muscle.solid.n_points() >= 2000);
     let options = FemOptions {
+        volumetric,
         quadrature,
         ..FemOptions::default()
     };
@@ -35,8 +40,38 @@ fn problem(quadrature: Quadrature) -> MuscleProblem {
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("fem");
     group.sample_size(10);
+    {
+        let p = problem(Volumetric::Pointwise, Quadrature::Reduced);
+        let mut ws = FemWorkspace::new(&p.model);
+        let prediction = p.predict(1.1, 0.5).expect("a prediction");
+        let report = p.solve_state(&mut ws, 1.1, 0.5);
+        assert_eq!(report.status, SolveStatus::Converged, "{report:?}");
+        eprintln!(
+            "biceps {} control points, pointwise volumetric penalty, reduced quadrature: \
+             110 % stretch at 50 % activation from the fibre-bundle prediction (tension \
+             {:.2} N) in {} load steps, Newton iterations per step {:?} (and chord \
+             iterations {:?}), cuts {}, tension {:.2} N",
+            p.model.solid.n_points(),
+            prediction.tension_n,
+            report.load_steps,
+            report.iterations_per_step,
+            report.chord_iterations_per_step,
+            report.cuts,
+            p.tension_n(&ws)
+        );
+        group.bench_function(
+            "biceps_2000cp_pointwise_reduced_solve_predicted_stretch110_act50",
+            |b| {
+                b.iter(|| {
+                    let r = p.solve_state(&mut ws, 1.1, 0.5);
+                    assert_eq!(r.status, SolveStatus::Converged);
+                    black_box(r.newton_iterations())
+                })
+            },
+        );
+    }
     for (name, rule) in [("reduced", Quadrature::Reduced), ("full", Quadrature::Full)] {
-        let p = problem(rule);
+        let p = problem(Volumetric::MeanDilatation, rule);
         let model = &p.model;
         let target = p.load_case(1.1, 0.5);
         let mut ws = FemWorkspace::new(model);

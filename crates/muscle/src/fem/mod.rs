@@ -14,8 +14,17 @@
 //! the displacement-only discretisation (the volume constraint is imposed at every
 //! quadrature point); the mean dilatation imposes one constraint per element, which the
 //! quadratic NURBS space can satisfy without locking, and it stays an energy method: the
-//! tangent is the exact second derivative and symmetric. The pointwise form is kept
-//! ([`Volumetric::Pointwise`]) for compressible verification problems.
+//! tangent is the exact second derivative and symmetric.
+//!
+//! The pointwise form ([`Volumetric::Pointwise`]) serves compressible verification
+//! problems, and the muscle solids with the reduced rule. There the mean dilatation's
+//! weakness shows: the volume inside an element is held by nothing (the matrix term is
+//! isochoric, the fibre term reads the fibre's stretch only), and on the activated
+//! 2,000-control-point biceps `det F` ranges from 0.6 to 2.3 at the samples. The pointwise
+//! penalty keeps it in 0.995-1.008 off the section's singular corners, and its tensions
+//! agree with the mean dilatation's within 0.2 % (no locking shows on these axially
+//! loaded solids). It is solved from the fibre-bundle prediction
+//! ([`force_length::MuscleProblem::solve_state`]): from rest, its first load step fails.
 
 pub mod discretise;
 pub mod force_length;
@@ -26,7 +35,9 @@ mod solver;
 
 pub use discretise::{Discretisation, Quadrature};
 pub use material::MuscleMaterial;
-pub use solver::{FemWorkspace, LoadCase, SolveReport, SolveStatus, assemble, solve};
+pub use solver::{
+    FemWorkspace, LoadCase, SolveReport, SolveStatus, assemble, solve, solve_with_load_steps,
+};
 
 use crate::nurbs::Solid;
 

@@ -1038,6 +1038,18 @@ fn apply_bc(model: &FemModel, values: &mut [f64]) {
 /// failed step is halved up to `options.max_cuts` times. On failure the workspace holds the
 /// last converged state.
 pub fn solve(model: &FemModel, ws: &mut FemWorkspace, target: &LoadCase) -> SolveReport {
+    solve_with_load_steps(model, ws, target, model.options.load_steps)
+}
+
+/// [`solve`] starting with `load_steps` load steps (at least 1) in place of
+/// [`FemOptions::load_steps`](super::FemOptions::load_steps): e.g. one, from a start that is
+/// already close to the target's equilibrium (each step may still be halved on failure).
+pub fn solve_with_load_steps(
+    model: &FemModel,
+    ws: &mut FemWorkspace,
+    target: &LoadCase,
+    load_steps: usize,
+) -> SolveReport {
     let mut report = SolveReport {
         status: SolveStatus::InvalidInput,
         load_steps: 0,
@@ -1068,7 +1080,7 @@ pub fn solve(model: &FemModel, ws: &mut FemWorkspace, target: &LoadCase) -> Solv
     let start_u: Vec<f64> = ws.u.clone();
     let (a0, l0) = (ws.activation, ws.load_factor);
     let mut t_done = 0.0f64;
-    let mut dt = 1.0 / opts.load_steps.max(1) as f64;
+    let mut dt = 1.0 / load_steps.max(1) as f64;
     let mut cuts_in_row = 0;
     while t_done < 1.0 - 1e-12 {
         let t = (t_done + dt).min(1.0);
