@@ -164,9 +164,9 @@ enum Command {
         #[arg(long, default_value = "full")]
         quadrature: String,
         /// Volumetric (incompressibility) term: `mean-dilatation` (the element's mean
-        /// volume) or `pointwise` (a penalty at every Gauss point; keeps `det F` near 1
-        /// everywhere, solved from a fibre-bundle prediction; best with `--quadrature
-        /// reduced`).
+        /// volume) or `pointwise` (a penalty at every Gauss point, which keeps `det F` near
+        /// 1 everywhere; solved from a fibre-bundle prediction; for fine meshes with
+        /// `--quadrature reduced`: with one span across it locks).
         #[arg(long, default_value = "mean-dilatation")]
         volumetric: String,
         /// Save the curves as CSV.
