@@ -121,39 +121,42 @@ fn stress_bad_input_is_a_clear_error() {
     }
 }
 
+/// The active forces of `stress --activation 0.5 --stretch 1.0:1.1:2 --json` with the extra
+/// options `extra`, each point checked converged.
+fn active_forces_at_half_activation(extra: &[&str]) -> Vec<f64> {
+    let mut args = vec![
+        "stress",
+        "--muscle",
+        "biceps_long",
+        "--activation",
+        "0.5",
+        "--stretch",
+        "1.0:1.1:2",
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let out = mannequin(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    v["points"]
+        .as_array()
+        .expect("points")
+        .iter()
+        .map(|p| {
+            assert_eq!(p["converged"], true, "{p}");
+            p["active_force_n"].as_f64().expect("force")
+        })
+        .collect()
+}
+
 #[test]
 fn stress_with_the_reduced_rule_matches_the_full_one() {
-    let run = |rule: &str| {
-        let out = mannequin(&[
-            "stress",
-            "--muscle",
-            "biceps_long",
-            "--activation",
-            "0.5",
-            "--stretch",
-            "1.0:1.1:2",
-            "--mesh",
-            "2x8",
-            "--quadrature",
-            rule,
-            "--json",
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-        v["points"]
-            .as_array()
-            .expect("points")
-            .iter()
-            .map(|p| {
-                assert_eq!(p["converged"], true, "{p}");
-                p["active_force_n"].as_f64().expect("force")
-            })
-            .collect::<Vec<f64>>()
-    };
+    let run =
+        |rule: &str| active_forces_at_half_activation(&["--mesh", "2x8", "--quadrature", rule]);
     let (full, reduced) = (run("full"), run("reduced"));
     for (f, r) in full.iter().zip(&reduced) {
         assert!(
@@ -169,37 +172,14 @@ fn stress_with_the_pointwise_penalty_matches_the_mean_dilatation() {
     // 1 % at rest length and at 110 %, activated to 50 % (the pointwise penalty's solves
     // start from the fibre-bundle prediction where continuation from rest fails).
     let run = |volumetric: &str| {
-        let out = mannequin(&[
-            "stress",
-            "--muscle",
-            "biceps_long",
-            "--activation",
-            "0.5",
-            "--stretch",
-            "1.0:1.1:2",
+        active_forces_at_half_activation(&[
             "--mesh",
             "2x24",
             "--quadrature",
             "reduced",
             "--volumetric",
             volumetric,
-            "--json",
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-        v["points"]
-            .as_array()
-            .expect("points")
-            .iter()
-            .map(|p| {
-                assert_eq!(p["converged"], true, "{p}");
-                p["active_force_n"].as_f64().expect("force")
-            })
-            .collect::<Vec<f64>>()
+        ])
     };
     let (md, pw) = (run("mean-dilatation"), run("pointwise"));
     assert_eq!(md.len(), 2);
