@@ -225,8 +225,9 @@ impl Cholesky {
     /// symmetric matrix that may be indefinite (a tangent with a few soft modes of negative
     /// curvature). Returns the number of negative pivots (the matrix's negative eigenvalues,
     /// by Sylvester's law of inertia), or `None` if a pivot vanishes or the solve is
-    /// inaccurate. Without pivoting the factors can lose accuracy, so the solution's
-    /// residual is checked and, if need be, improved by iterative refinement.
+    /// inaccurate. Without pivoting the factors of an indefinite matrix can lose accuracy,
+    /// so where a pivot is negative the solution's residual is checked and, if need be,
+    /// improved by iterative refinement.
     fn factor_solve_ldlt(
         &mut self,
         a: SparseColMatRef<'_, usize, f64>,
@@ -247,6 +248,14 @@ impl Cholesky {
         self.factored = Some(Factored::Ldlt);
         self.b.copy_from_slice(rhs);
         self.solve_again(rhs);
+        // With no negative pivot the matrix is positive definite, and `L D L^T` without
+        // pivoting is then as stable as Cholesky (Higham, *Accuracy and Stability of
+        // Numerical Algorithms*, 2nd ed., 2002, Sec. 10.1): the check is for the
+        // indefinite case.
+        let negative = count_negative_pivots(self.symbolic.as_ref()?, &self.l_values);
+        if negative == 0 {
+            return Some(0);
+        }
         let (col_ptr, row_idx, val) = (a.col_ptr(), a.row_idx(), a.val());
         let b_norm = self.b.iter().map(|v| v * v).sum::<f64>().sqrt();
         let mut accurate = false;
@@ -268,8 +277,7 @@ impl Cholesky {
             self.factored = None;
             return None;
         }
-        let sym = self.symbolic.as_ref()?;
-        Some(count_negative_pivots(sym, &self.l_values))
+        Some(negative)
     }
 }
 
