@@ -7,7 +7,6 @@ mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::{Lcg, random_qp};
 use optim::qp::{QpHessian, QpProblem, QpSolver, QpStart, QpStatus};
@@ -15,10 +14,11 @@ use optim::sqp::{NlpProblem, SqpSolver, SqpStart, SqpStatus};
 
 thread_local! {
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    /// Allocations (and reallocations) this thread made while counting: per thread, so
+    /// that tests running side by side (each counting on its own thread) do not see each
+    /// other's.
+    static COUNT: Cell<usize> = const { Cell::new(0) };
 }
-
-/// Allocations (and reallocations) made by counting threads.
-static COUNT: AtomicUsize = AtomicUsize::new(0);
 
 struct CountingAlloc;
 
@@ -28,7 +28,7 @@ struct CountingAlloc;
 unsafe impl GlobalAlloc for CountingAlloc {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         if COUNTING.with(Cell::get) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
+            COUNT.with(|c| c.set(c.get() + 1));
         }
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
@@ -39,7 +39,7 @@ unsafe impl GlobalAlloc for CountingAlloc {
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         if COUNTING.with(Cell::get) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
+            COUNT.with(|c| c.set(c.get() + 1));
         }
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
@@ -51,11 +51,11 @@ static GLOBAL: CountingAlloc = CountingAlloc;
 
 /// Counts the allocations this thread makes while running `f`.
 fn allocations_in(f: impl FnOnce()) -> usize {
-    let before = COUNT.load(Ordering::Relaxed);
+    let before = COUNT.with(Cell::get);
     COUNTING.with(|c| c.set(true));
     f();
     COUNTING.with(|c| c.set(false));
-    COUNT.load(Ordering::Relaxed) - before
+    COUNT.with(Cell::get) - before
 }
 
 /// Equality outside the box when `unreachable`, else a reachable circle constraint.
