@@ -246,16 +246,17 @@ impl Cholesky {
         )
         .ok()?;
         self.factored = Some(Factored::Ldlt);
-        self.b.copy_from_slice(rhs);
-        self.solve_again(rhs);
         // With no negative pivot the matrix is positive definite, and `L D L^T` without
         // pivoting is then as stable as Cholesky (Higham, *Accuracy and Stability of
         // Numerical Algorithms*, 2nd ed., 2002, Sec. 10.1): the check is for the
         // indefinite case.
-        let negative = count_negative_pivots(self.symbolic.as_ref()?, &self.l_values);
+        let negative = count_negative_pivots(sym, &self.l_values);
         if negative == 0 {
+            self.solve_again(rhs);
             return Some(0);
         }
+        self.b.copy_from_slice(rhs);
+        self.solve_again(rhs);
         let (col_ptr, row_idx, val) = (a.col_ptr(), a.row_idx(), a.val());
         let b_norm = self.b.iter().map(|v| v * v).sum::<f64>().sqrt();
         let mut accurate = false;
