@@ -661,3 +661,53 @@ fn the_reduced_rule_is_refused_with_one_span_across() {
     let err = MuscleProblem::new(m, MuscleMaterial::default(), options).expect_err("refused");
     assert!(err.to_string().contains("two knot spans"), "{err}");
 }
+
+#[test]
+fn the_split_factorisation_takes_the_whole_ones_newton_path() {
+    // The tangent's L D L^T in two domains side by side (one-way dissection) solves the
+    // same linear systems as the whole factorisation and counts the same negative pivots:
+    // the activated biceps goes through the same iterations to the same state.
+    let entry = MuscleEntry::by_name("biceps_long").expect("known");
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let mut runs = Vec::new();
+    for split_factorisation in [false, true] {
+        // 4 x 4 x 32 control points, 1,536 DOFs: large enough to be split.
+        let m = build_fusiform(&entry.spec(2, 30)).expect("solid");
+        let options = FemOptions {
+            quadrature: Quadrature::Reduced,
+            split_factorisation,
+            ..FemOptions::default()
+        };
+        let p = MuscleProblem::new(m, MuscleMaterial::default(), options).expect("model");
+        let mut ws = FemWorkspace::new(&p.model);
+        assert_eq!(
+            ws.splits_factorisation(),
+            split_factorisation && threads >= 2
+        );
+        let report = solve(&p.model, &mut ws, &p.load_case(1.1, 0.5));
+        assert_eq!(report.status, SolveStatus::Converged, "{report:?}");
+        runs.push((p.tension_n(&ws), report, ws.u.clone()));
+    }
+    let (t_whole, whole, u_whole) = &runs[0];
+    let (t_split, split, u_split) = &runs[1];
+    assert!(whole.indefinite_factorisations > 0, "{whole:?}");
+    assert_eq!(whole.iterations_per_step, split.iterations_per_step);
+    assert_eq!(
+        whole.chord_iterations_per_step,
+        split.chord_iterations_per_step
+    );
+    assert_eq!(
+        whole.indefinite_factorisations,
+        split.indefinite_factorisations
+    );
+    assert!(
+        (t_whole - t_split).abs() < 1e-9 * t_whole,
+        "tensions {t_whole} and {t_split} N"
+    );
+    let scale = u_whole.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let diff = u_whole
+        .iter()
+        .zip(u_split)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(diff < 1e-9 * scale, "displacements differ by {diff} m");
+}

@@ -32,6 +32,7 @@ pub mod fusiform;
 pub mod material;
 pub mod output;
 mod solver;
+mod split_ldlt;
 
 pub use discretise::{Discretisation, Quadrature};
 pub use material::MuscleMaterial;
@@ -92,6 +93,11 @@ pub struct FemOptions {
     /// A chord iteration (the step from the last factorisation) is kept if it reduces the
     /// residual's norm to this fraction or less; `0` turns chord iterations off.
     pub chord_ratio: f64,
+    /// Factorise the tangent's `L D L^T` in two domains side by side, one per thread (one-way
+    /// dissection), where the machine has two threads or more and the tangent has a narrow
+    /// separator near its middle (a long, thin solid); otherwise, and with `false`, whole on
+    /// one thread.
+    pub split_factorisation: bool,
 }
 
 impl Default for FemOptions {
@@ -105,6 +111,7 @@ impl Default for FemOptions {
             max_line_search: 8,
             quadrature: Quadrature::Full,
             chord_ratio: 0.5,
+            split_factorisation: true,
         }
     }
 }

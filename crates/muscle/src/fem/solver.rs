@@ -24,6 +24,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Par, Side};
 
 use super::material::{Mat3, Tangent, add_d2j, cofactor, det3, piola_and_tangent};
+use super::split_ldlt::{self, SplitLdlt};
 use super::{FemModel, Part, Volumetric};
 
 /// Target of a solve: prescribed displacements, activation, external load factor.
@@ -130,8 +131,12 @@ pub struct FemWorkspace {
 /// ordering is the better (fewer non-zeros in `L`) of approximate minimum degree and the
 /// model's own control-point order, which is banded for the long, thin muscle solids (the
 /// axial index varies slowest). `L`'s values and the scratch are allocated here, once.
+/// Where the tangent splits into two domains at a narrow separator and their factors are
+/// hardly larger than the whole's, `L D L^T` runs on the two domains side by side
+/// ([`SplitLdlt`]).
 struct Cholesky {
     symbolic: Option<SymbolicCholesky<usize>>,
+    split: Option<SplitLdlt>,
     l_values: Vec<f64>,
     /// Which factors `l_values` holds, if any.
     factored: Option<Factored>,
@@ -142,7 +147,7 @@ struct Cholesky {
 }
 
 impl Cholesky {
-    fn new(a: &SymbolicSparseColMat<usize>) -> Self {
+    fn new(a: &SymbolicSparseColMat<usize>, allow_split: bool) -> Self {
         let candidates = [SymmetricOrdering::Amd, SymmetricOrdering::Identity]
             .into_iter()
             .filter_map(|ord| {
@@ -159,9 +164,19 @@ impl Cholesky {
             }
             None => (Vec::new(), MemBuffer::new(StackReq::EMPTY)),
         };
+        let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+        // Split where the larger domain's factorisation costs at most 3/4 of the whole's.
+        let split = match &symbolic {
+            Some(whole) if allow_split && threads >= 2 => {
+                SplitLdlt::new(a.col_ptr(), a.row_idx(), split_ldlt::MIN_DOFS)
+                    .filter(|s| s.largest_domain_flops() <= 0.75 * split_ldlt::flops(whole))
+            }
+            _ => None,
+        };
         let n = a.nrows();
         Self {
             symbolic,
+            split,
             l_values,
             factored: None,
             stack,
@@ -202,21 +217,22 @@ impl Cholesky {
             return false;
         };
         let n = rhs.len();
-        let rhs = faer::MatMut::from_column_major_slice_mut(rhs, n, 1);
         let stack = MemStack::new(&mut self.stack);
-        match kind {
-            Factored::Llt => LltRef::new(sym, &self.l_values).solve_in_place_with_conj(
+        match (kind, &mut self.split) {
+            (Factored::Llt, _) => LltRef::new(sym, &self.l_values).solve_in_place_with_conj(
                 Conj::No,
-                rhs,
+                faer::MatMut::from_column_major_slice_mut(rhs, n, 1),
                 Par::Seq,
                 stack,
             ),
-            Factored::Ldlt => LdltRef::new(sym, &self.l_values).solve_in_place_with_conj(
+            (Factored::Ldlt, _) => LdltRef::new(sym, &self.l_values).solve_in_place_with_conj(
                 Conj::No,
-                rhs,
+                faer::MatMut::from_column_major_slice_mut(rhs, n, 1),
                 Par::Seq,
                 stack,
             ),
+            (Factored::Split, Some(split)) => split.solve(rhs),
+            (Factored::Split, None) => return false,
         }
         true
     }
@@ -233,24 +249,30 @@ impl Cholesky {
         a: SparseColMatRef<'_, usize, f64>,
         rhs: &mut [f64],
     ) -> Option<usize> {
-        let sym = self.symbolic.as_ref()?;
         self.factored = None;
-        sym.factorize_numeric_ldlt(
-            &mut self.l_values,
-            a,
-            Side::Lower,
-            Default::default(),
-            Par::Seq,
-            MemStack::new(&mut self.stack),
-            Default::default(),
-        )
-        .ok()?;
-        self.factored = Some(Factored::Ldlt);
+        let negative = if let Some(split) = &mut self.split {
+            let negative = split.factor(a.val())?;
+            self.factored = Some(Factored::Split);
+            negative
+        } else {
+            let sym = self.symbolic.as_ref()?;
+            sym.factorize_numeric_ldlt(
+                &mut self.l_values,
+                a,
+                Side::Lower,
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut self.stack),
+                Default::default(),
+            )
+            .ok()?;
+            self.factored = Some(Factored::Ldlt);
+            count_negative_pivots(sym, &self.l_values)
+        };
         // With no negative pivot the matrix is positive definite, and `L D L^T` without
         // pivoting is then as stable as Cholesky (Higham, *Accuracy and Stability of
         // Numerical Algorithms*, 2nd ed., 2002, Sec. 10.1): the check is for the
         // indefinite case.
-        let negative = count_negative_pivots(sym, &self.l_values);
         if negative == 0 {
             self.solve_again(rhs);
             return Some(0);
@@ -315,6 +337,8 @@ fn symmetric_residual(
 enum Factored {
     Llt,
     Ldlt,
+    /// `L D L^T` of the two domains and the separator ([`SplitLdlt`]).
+    Split,
 }
 
 /// Negative entries of `D` in the `L D L^T` factors `l_values` (faer stores `D` on the
@@ -506,7 +530,7 @@ impl FemWorkspace {
             None,
             model.pattern.row_idx.clone(),
         );
-        let cholesky = Cholesky::new(&symbolic);
+        let cholesky = Cholesky::new(&symbolic, model.options.split_factorisation);
         Self {
             u: vec![0.0; n],
             activation: 0.0,
@@ -533,6 +557,12 @@ impl FemWorkspace {
             d_theta: vec![0.0; model.disc.n_elements],
             d_pressure: vec![0.0; model.disc.n_elements],
         }
+    }
+
+    /// Whether the tangent's `L D L^T` runs in two domains side by side (see
+    /// [`FemOptions::split_factorisation`](super::FemOptions::split_factorisation)).
+    pub fn splits_factorisation(&self) -> bool {
+        self.cholesky.split.is_some()
     }
 
     /// Resets to the reference state.
