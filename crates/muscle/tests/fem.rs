@@ -623,7 +623,7 @@ fn chord_iterations_reach_the_plain_newton_solution() {
     // tolerance, and the chord solve spends fewer factorisations.
     let entry = MuscleEntry::by_name("biceps_long").expect("known");
     let mut runs = Vec::new();
-    for chord_ratio in [0.0, 0.5] {
+    for chord_ratio in [0.0, FemOptions::default().chord_ratio] {
         let m = build_fusiform(&entry.spec(2, 12)).expect("solid");
         let options = FemOptions {
             quadrature: Quadrature::Reduced,

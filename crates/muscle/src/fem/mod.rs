@@ -91,7 +91,14 @@ pub struct FemOptions {
     /// Quadrature rule.
     pub quadrature: Quadrature,
     /// A chord iteration (the step from the last factorisation) is kept if it reduces the
-    /// residual's norm to this fraction or less; `0` turns chord iterations off.
+    /// residual's norm to this fraction or less; `0` turns chord iterations off. The
+    /// default, 0.3, is stricter than the 0.5 of Kelley's Shamanskii method (*Solving
+    /// Nonlinear Equations with Newton's Method*, SIAM 2003, Sec. 2.3): on the activated
+    /// muscle a chord step that only halves the residual often leaves the next Newton
+    /// iterations slower (measured on the biceps: from the fibre-bundle prediction 6 Newton
+    /// iterations instead of 7; force-extension sweeps of the 1x8 and 2x24 solids 3-30 %
+    /// faster, except the mean dilatation with the reduced rule, 1 Newton iteration and
+    /// some 30 % slower).
     pub chord_ratio: f64,
     /// Factorise the tangent's `L D L^T` in two domains side by side, one per thread (one-way
     /// dissection), where the machine has two threads or more and the tangent has a narrow
@@ -110,7 +117,7 @@ impl Default for FemOptions {
             rtol: 1e-9,
             max_line_search: 8,
             quadrature: Quadrature::Full,
-            chord_ratio: 0.5,
+            chord_ratio: 0.3,
             split_factorisation: true,
         }
     }
