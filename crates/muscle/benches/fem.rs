@@ -4,7 +4,8 @@
 //! - one quasi-static solve of the state at 110 % stretch and 50 % activation with the
 //!   pointwise volumetric penalty and the reduced quadrature (2 x 2 x 2 points per
 //!   element), from the fibre-bundle prediction (`MuscleProblem::solve_state`; the
-//!   prediction is made inside the timed solve);
+//!   prediction is made inside the timed solve), with the tangent's `L D L^T` in two
+//!   domains on two threads (the default) and, beside it, whole on one thread;
 //! - the same state with the mean dilatation, solved from the rest state (load stepping,
 //!   Newton with line search), with the reduced quadrature and with the default full one
 //!   (3 x 3 x 3);
@@ -26,32 +27,45 @@ use muscle::fem::{
 };
 
 fn problem(volumetric: Volumetric, quadrature: Quadrature) -> MuscleProblem {
-    let entry = MuscleEntry::by_name("biceps_long").expect("in the catalogue");
-    let muscle = build_fusiform(&entry.spec(3, 78)).expect("the solid builds");
-    assert!(muscle.solid.n_points() >= 2000);
-    let options = FemOptions {
+    problem_with(FemOptions {
         volumetric,
         quadrature,
         ..FemOptions::default()
-    };
+    })
+}
+
+fn problem_with(options: FemOptions) -> MuscleProblem {
+    let entry = MuscleEntry::by_name("biceps_long").expect("in the catalogue");
+    let muscle = build_fusiform(&entry.spec(3, 78)).expect("the solid builds");
+    assert!(muscle.solid.n_points() >= 2000);
     MuscleProblem::new(muscle, MuscleMaterial::default(), options).expect("the model compiles")
 }
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("fem");
     group.sample_size(10);
-    {
-        let p = problem(Volumetric::Pointwise, Quadrature::Reduced);
+    for (suffix, split_factorisation) in [("", true), ("_whole_factorisation", false)] {
+        let p = problem_with(FemOptions {
+            volumetric: Volumetric::Pointwise,
+            quadrature: Quadrature::Reduced,
+            split_factorisation,
+            ..FemOptions::default()
+        });
         let mut ws = FemWorkspace::new(&p.model);
         let prediction = p.predict(1.1, 0.5).expect("a prediction");
         let report = p.solve_state(&mut ws, 1.1, 0.5);
         assert_eq!(report.status, SolveStatus::Converged, "{report:?}");
         eprintln!(
-            "biceps {} control points, pointwise volumetric penalty, reduced quadrature: \
-             110 % stretch at 50 % activation from the fibre-bundle prediction (tension \
-             {:.2} N) in {} load steps, Newton iterations per step {:?} (and chord \
+            "biceps {} control points, pointwise volumetric penalty, reduced quadrature, \
+             L D L^T {}: 110 % stretch at 50 % activation from the fibre-bundle prediction \
+             (tension {:.2} N) in {} load steps, Newton iterations per step {:?} (and chord \
              iterations {:?}), cuts {}, tension {:.2} N",
             p.model.solid.n_points(),
+            if ws.splits_factorisation() {
+                "in two domains on two threads"
+            } else {
+                "whole on one thread"
+            },
             prediction.tension_n,
             report.load_steps,
             report.iterations_per_step,
@@ -60,7 +74,7 @@ fn bench(c: &mut Criterion) {
             p.tension_n(&ws)
         );
         group.bench_function(
-            "biceps_2000cp_pointwise_reduced_solve_predicted_stretch110_act50",
+            format!("biceps_2000cp_pointwise_reduced_solve_predicted_stretch110_act50{suffix}"),
             |b| {
                 b.iter(|| {
                     let r = p.solve_state(&mut ws, 1.1, 0.5);

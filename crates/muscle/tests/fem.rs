@@ -131,7 +131,12 @@ fn uniaxial_cube(mat: MuscleMaterial, vol: Volumetric, lambda: f64, alpha: f64) 
     for smp in &field.interior {
         assert!((smp.cauchy_pa[0][0] - sxx).abs() < 1e-7 * sxx.abs().max(1.0));
         assert!(smp.cauchy_pa[1][1].abs() < 1e-7 * sxx.abs().max(1.0));
-        assert!((smp.fibre_stretch - lambda).abs() < 1e-10);
+        // To the solver's relative tolerance (`rtol` 1e-9).
+        assert!(
+            (smp.fibre_stretch - lambda).abs() < 1e-9,
+            "fibre stretch {} vs {lambda}",
+            smp.fibre_stretch
+        );
     }
 }
 

@@ -1226,6 +1226,8 @@ fn newton_step(
     // Whether the factors in the workspace are of a tangent of this load step (LU is not
     // reused).
     let mut have_factors = false;
+    // Norm of the last accepted step on the free DOFs (for the chord iterations' test).
+    let mut last_step = f64::INFINITY;
     // Iterations in all (Newton and chord), bounded in case chord steps keep succeeding by
     // tiny margins.
     for it in 0..4 * opts.max_newton {
@@ -1255,9 +1257,10 @@ fn newton_step(
             if !moves_supports
                 && have_factors
                 && opts.chord_ratio > 0.0
-                && chord_iteration(model, ws, r_norm)
+                && let Some(step) = chord_iteration(model, ws, r_norm, last_step)
             {
                 iters.chord += 1;
+                last_step = step;
                 continue;
             }
         }
@@ -1360,6 +1363,7 @@ fn newton_step(
         if short_steps >= MAX_SHORT_STEPS {
             return Err(history);
         }
+        last_step = step * norm_free(&ws.du, fixed);
         accept_trial(ws);
     }
     Err(history)
@@ -1399,29 +1403,42 @@ fn accept_trial(ws: &mut FemWorkspace) {
 
 /// One chord iteration (supports in place): the step `-K_old^-1 R` from the factors of the
 /// last Newton iteration, taken whole if it reduces the residual's norm below
-/// `chord_ratio r_norm`; returns whether it was taken (if not, the state is unchanged).
-fn chord_iteration(model: &FemModel, ws: &mut FemWorkspace, r_norm: f64) -> bool {
+/// `chord_ratio r_norm`; returns the step's norm on the free DOFs if it was taken (if not,
+/// the state is unchanged). A step no shorter than the last accepted one, `last_step`, is
+/// refused before its residual is assembled: the iteration does not contract there (the
+/// monotonicity test of the simplified Newton correction, Deuflhard, *Newton Methods for
+/// Nonlinear Problems*, Springer 2004, Sec. 2.1).
+fn chord_iteration(
+    model: &FemModel,
+    ws: &mut FemWorkspace,
+    r_norm: f64,
+    last_step: f64,
+) -> Option<f64> {
     let fixed = &model.fixed;
     for i in 0..ws.du.len() {
         ws.du[i] = if fixed[i] { 0.0 } else { -ws.residual[i] };
     }
     if !ws.cholesky.solve_again(&mut ws.du) || ws.du.iter().any(|v| !v.is_finite()) {
-        return false;
+        return None;
     }
     for i in 0..ws.du.len() {
         if fixed[i] {
             ws.du[i] = 0.0;
         }
     }
+    let step = norm_free(&ws.du, fixed);
+    if step >= last_step {
+        return None;
+    }
     pressure_step(model, ws);
     if !residual_trial(model, ws, 1.0, TangentMode::Exact) {
-        return false;
+        return None;
     }
     if norm_free(&ws.r_trial, fixed) > model.options.chord_ratio * r_norm {
-        return false;
+        return None;
     }
     accept_trial(ws);
-    true
+    Some(step)
 }
 
 /// The element updates of the three-field form from a displacement step `du`:
