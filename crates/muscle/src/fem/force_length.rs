@@ -267,8 +267,12 @@ fn predict_bundle(
     for i in 1..n_table {
         running_max[i] = running_max[i].max(running_max[i - 1]);
     }
-    let fibre_stretch = |tension: f64, w: f64| -> f64 {
-        let s = tension / area(w);
+    let dw = 1.0 / BUNDLE_CELLS as f64;
+    // The cells' sections: `1 / A_0` at their midpoints.
+    let inv_area: Vec<f64> = (0..BUNDLE_CELLS)
+        .map(|q| 1.0 / area((q as f64 + 0.5) * dw))
+        .collect();
+    let stretch_at_stress = |s: f64| -> f64 {
         let i = running_max.partition_point(|&m| m < s);
         if i == 0 {
             return lambdas[0];
@@ -279,10 +283,10 @@ fn predict_bundle(
         let f = ((s - stress[i - 1]) / (stress[i] - stress[i - 1])).clamp(0.0, 1.0);
         lambdas[i - 1] + f * BUNDLE_TABLE_STEP
     };
-    let dw = 1.0 / BUNDLE_CELLS as f64;
     let mean_stretch = |tension: f64| -> f64 {
-        (0..BUNDLE_CELLS)
-            .map(|q| fibre_stretch(tension, (q as f64 + 0.5) * dw))
+        inv_area
+            .iter()
+            .map(|ia| stretch_at_stress(tension * ia))
             .sum::<f64>()
             * dw
     };
@@ -292,7 +296,11 @@ fn predict_bundle(
     if !(mean_stretch(t_lo) <= stretch && mean_stretch(t_hi) >= stretch) {
         return None;
     }
+    // Bisection to the tension's round-off (or 60 halvings).
     for _ in 0..60 {
+        if t_hi - t_lo <= 1e-13 * t_hi {
+            break;
+        }
         let mid = 0.5 * (t_lo + t_hi);
         if mean_stretch(mid) < stretch {
             t_lo = mid;
@@ -301,6 +309,7 @@ fn predict_bundle(
         }
     }
     let tension = 0.5 * (t_lo + t_hi);
+    let fibre_stretch = |tension: f64, w: f64| stretch_at_stress(tension / area(w));
     // z(w) / L0 at the cells' ends.
     let mut z_cells = Vec::with_capacity(BUNDLE_CELLS + 1);
     z_cells.push(0.0);
