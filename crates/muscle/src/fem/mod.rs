@@ -124,7 +124,8 @@ impl Default for FemOptions {
 }
 
 /// The compiled model: geometry, quadrature data, material, fixed DOFs and the sparsity
-/// pattern of the tangent (full, CSC, three rows per control point of every coupled pair).
+/// pattern of the tangent (CSC, its lower triangle: the tangent is symmetric, and the
+/// factorisations read that triangle only).
 #[derive(Debug, Clone)]
 pub struct FemModel {
     /// The solid (reference configuration).
@@ -143,14 +144,25 @@ pub struct FemModel {
     pub(crate) pattern: Pattern,
 }
 
-/// CSC sparsity pattern with the element-to-slot map.
+/// CSC sparsity pattern of the tangent's lower triangle, with the element-to-slot map, and
+/// the full (both triangles) pattern for the symbolic analyses.
+///
+/// Column `(a, i)` (DOF `3 a + i`) holds the rows `(a, j)`, `j >= i`, then the three rows
+/// of every coupled control point `b > a` in increasing order, so row `(b, j)` lies at
+/// offset `3 q + j - i`, with `q` the position of `b` among `a`'s coupled points `>= a`
+/// (`q = 0` for `b = a`).
 #[derive(Debug, Clone)]
 pub(crate) struct Pattern {
     pub col_ptr: Vec<usize>,
     pub row_idx: Vec<usize>,
-    /// Per element, per local pair `(a, b)`: position of `conn[b]` in the neighbour list of
-    /// `conn[a]`.
+    /// Per element, per local pair `(a, b)`: `q` of `conn[b]` in the columns of `conn[a]`
+    /// if `conn[b] >= conn[a]`, else `u32::MAX` (the pair is stored in `conn[b]`'s columns).
     pub pos: Vec<u32>,
+    /// The full pattern (both triangles, rows sorted) and, per full slot, the slot of the
+    /// same entry or its transpose in the lower triangle.
+    pub full_col_ptr: Vec<usize>,
+    pub full_row_idx: Vec<usize>,
+    pub full_to_lower: Vec<usize>,
     /// Slots with a fixed row or column, and the diagonal slots of fixed DOFs.
     pub bc_slots: Vec<usize>,
     pub bc_diag: Vec<usize>,
@@ -242,16 +254,22 @@ impl FemModel {
         3 * self.disc.n_points
     }
 
-    /// `y = K x` for tangent values `values` in this model's pattern (the full matrix is
-    /// stored).
+    /// `y = K x` for tangent values `values` in this model's pattern (the lower triangle of
+    /// the symmetric tangent).
     pub fn tangent_times(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
         y.iter_mut().for_each(|v| *v = 0.0);
         let p = &self.pattern;
         for col in 0..self.n_dofs() {
             let xc = x[col];
+            let mut acc = 0.0;
             for s in p.col_ptr[col]..p.col_ptr[col + 1] {
-                y[p.row_idx[s]] += values[s] * xc;
+                let row = p.row_idx[s];
+                y[row] += values[s] * xc;
+                if row != col {
+                    acc += values[s] * x[row];
+                }
             }
+            y[col] += acc;
         }
     }
 
@@ -333,24 +351,50 @@ fn build_pattern(d: &Discretisation, fixed: &[bool]) -> Pattern {
         v.dedup();
     }
     let n = 3 * d.n_points;
+    // Full pattern, then the lower triangle's.
+    let mut full_col_ptr = Vec::with_capacity(n + 1);
+    full_col_ptr.push(0);
+    let mut full_row_idx = Vec::new();
     let mut col_ptr = Vec::with_capacity(n + 1);
     col_ptr.push(0);
     let mut row_idx = Vec::new();
     for a in 0..d.n_points {
-        for _ in 0..3 {
+        for i in 0..3 {
             for &b in &nb[a] {
-                row_idx.extend_from_slice(&[3 * b, 3 * b + 1, 3 * b + 2]);
+                full_row_idx.extend_from_slice(&[3 * b, 3 * b + 1, 3 * b + 2]);
+                if b >= a {
+                    let first = if b == a { i } else { 0 };
+                    row_idx.extend((first..3).map(|j| 3 * b + j));
+                }
             }
+            full_col_ptr.push(full_row_idx.len());
             col_ptr.push(row_idx.len());
+        }
+    }
+    let lower_slot = |row: usize, col: usize| -> usize {
+        let (r, c) = (row.max(col), row.min(col));
+        let rows = &row_idx[col_ptr[c]..col_ptr[c + 1]];
+        col_ptr[c] + rows.binary_search(&r).unwrap_or(0)
+    };
+    let mut full_to_lower = Vec::with_capacity(full_row_idx.len());
+    for col in 0..n {
+        for &row in &full_row_idx[full_col_ptr[col]..full_col_ptr[col + 1]] {
+            full_to_lower.push(lower_slot(row, col));
         }
     }
     let mut pos = Vec::with_capacity(d.n_elements * nl * nl);
     for e in 0..d.n_elements {
         let c = &d.conn[e * nl..(e + 1) * nl];
         for &a in c {
+            // `a`'s coupled points `>= a` start at its own position.
+            let own = nb[a].binary_search(&a).unwrap_or(0);
             for &b in c {
-                let p = nb[a].binary_search(&b).unwrap_or(0);
-                pos.push(p as u32);
+                let q = if b >= a {
+                    nb[a].binary_search(&b).unwrap_or(own) - own
+                } else {
+                    u32::MAX as usize
+                };
+                pos.push(q as u32);
             }
         }
     }
@@ -401,6 +445,9 @@ fn build_pattern(d: &Discretisation, fixed: &[bool]) -> Pattern {
         col_ptr,
         row_idx,
         pos,
+        full_col_ptr,
+        full_row_idx,
+        full_to_lower,
         bc_slots,
         bc_diag,
         diag,

@@ -106,9 +106,12 @@ pub struct FemWorkspace {
     /// Residual `f_int - t f_ext` of the last assembly (N); at fixed DOFs it is the
     /// reaction of the supports on the solid.
     pub residual: Vec<f64>,
-    /// Tangent values in the model's CSC pattern.
+    /// Tangent values in the model's CSC pattern (its lower triangle).
     pub values: Vec<f64>,
+    /// The lower triangle's pattern (of `values`) and the full one (for the symbolic
+    /// analyses and LU).
     symbolic: SymbolicSparseColMat<usize>,
+    full_symbolic: SymbolicSparseColMat<usize>,
     cholesky: Cholesky,
     lu: Option<SymbolicLu<usize>>,
     scratch: Vec<ElementScratch>,
@@ -141,13 +144,16 @@ struct Cholesky {
     /// Which factors `l_values` holds, if any.
     factored: Option<Factored>,
     stack: MemBuffer,
-    /// Right-hand side and residual of the iterative refinement.
+    /// Right-hand side, residual and scratch of the iterative refinement.
     b: Vec<f64>,
     r: Vec<f64>,
+    t: Vec<f64>,
 }
 
 impl Cholesky {
-    fn new(a: &SymbolicSparseColMat<usize>, allow_split: bool) -> Self {
+    /// For the full (both triangles) pattern `a` of a matrix whose values are stored as
+    /// its lower triangle, `full_to_lower` mapping `a`'s slots to the stored ones.
+    fn new(a: &SymbolicSparseColMat<usize>, full_to_lower: &[usize], allow_split: bool) -> Self {
         let candidates = [SymmetricOrdering::Amd, SymmetricOrdering::Identity]
             .into_iter()
             .filter_map(|ord| {
@@ -167,10 +173,13 @@ impl Cholesky {
         let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
         // Split where the larger domain's factorisation costs at most 3/4 of the whole's.
         let split = match &symbolic {
-            Some(whole) if allow_split && threads >= 2 => {
-                SplitLdlt::new(a.col_ptr(), a.row_idx(), split_ldlt::MIN_DOFS)
-                    .filter(|s| s.largest_domain_flops() <= 0.75 * split_ldlt::flops(whole))
-            }
+            Some(whole) if allow_split && threads >= 2 => SplitLdlt::new(
+                a.col_ptr(),
+                a.row_idx(),
+                full_to_lower,
+                split_ldlt::MIN_DOFS,
+            )
+            .filter(|s| s.largest_domain_flops() <= 0.75 * split_ldlt::flops(whole)),
             _ => None,
         };
         let n = a.nrows();
@@ -182,6 +191,7 @@ impl Cholesky {
             stack,
             b: vec![0.0; n],
             r: vec![0.0; n],
+            t: vec![0.0; n],
         }
     }
 
@@ -283,7 +293,15 @@ impl Cholesky {
         let b_norm = self.b.iter().map(|v| v * v).sum::<f64>().sqrt();
         let mut accurate = false;
         for _ in 0..3 {
-            symmetric_residual(col_ptr, row_idx, val, rhs, &self.b, &mut self.r);
+            symmetric_residual(
+                col_ptr,
+                row_idx,
+                val,
+                rhs,
+                &self.b,
+                &mut self.r,
+                &mut self.t,
+            );
             let r_norm = self.r.iter().map(|v| v * v).sum::<f64>().sqrt();
             if r_norm <= 1e-10 * b_norm {
                 accurate = true;
@@ -304,8 +322,10 @@ impl Cholesky {
     }
 }
 
-/// `r = b - A x` for a symmetric `A` in full CSC storage, row `i` of `A x` read from
-/// column `i` (a gather, without write conflicts), the rows split between two threads.
+/// `r = b - A x` for a symmetric `A` stored as its lower triangle (CSC): `A x` is the
+/// product with the stored columns (a gather into row `j` of the upper triangle, column
+/// `j` read as row `j`) plus that with the strictly lower triangle (a scatter), the two on
+/// two threads, the scatter into the scratch `t`.
 fn symmetric_residual(
     col_ptr: &[usize],
     row_idx: &[usize],
@@ -313,23 +333,31 @@ fn symmetric_residual(
     x: &[f64],
     b: &[f64],
     r: &mut [f64],
+    t: &mut [f64],
 ) {
-    let rows = |first: usize, out: &mut [f64]| {
-        for (k, ri) in out.iter_mut().enumerate() {
-            let col = first + k;
+    std::thread::scope(|scope| {
+        scope.spawn(|| {
+            t.iter_mut().for_each(|v| *v = 0.0);
+            for (col, &xc) in x.iter().enumerate() {
+                for s in col_ptr[col]..col_ptr[col + 1] {
+                    let row = row_idx[s];
+                    if row != col {
+                        t[row] += val[s] * xc;
+                    }
+                }
+            }
+        });
+        for (col, ri) in r.iter_mut().enumerate() {
             let mut acc = b[col];
             for s in col_ptr[col]..col_ptr[col + 1] {
                 acc -= val[s] * x[row_idx[s]];
             }
             *ri = acc;
         }
-    };
-    let half = r.len() / 2;
-    let (lo, hi) = r.split_at_mut(half);
-    std::thread::scope(|scope| {
-        scope.spawn(|| rows(half, hi));
-        rows(0, lo);
     });
+    for (ri, ti) in r.iter_mut().zip(t.iter()) {
+        *ri -= ti;
+    }
 }
 
 /// The kind of factors held by [`Cholesky`].
@@ -390,8 +418,6 @@ struct ElementScratch {
     gq: Vec<f64>,
     /// The volume gradient by component, `get[j][a] = ge[3 a + j]`.
     get: Vec<f64>,
-    /// Row offsets of the scatter, one per local control point.
-    offsets: Vec<usize>,
     /// Per element of the part (in its order), at the last assembly: the volume
     /// gradient `int cof(F) : grad R_a dV` and the mean dilatation `J_bar`.
     ge_store: Vec<f64>,
@@ -435,7 +461,6 @@ impl ElementScratch {
             tq: vec![0.0; 6 * nl * 3 * n_qp],
             gq: vec![0.0; 3 * n_qp * np],
             get: vec![0.0; 3 * nl],
-            offsets: vec![0; nl],
             ge_store: Vec::new(),
             jbar_store: Vec::new(),
         }
@@ -523,14 +548,21 @@ impl FemWorkspace {
     pub fn new(model: &FemModel) -> Self {
         let n = model.n_dofs();
         let nl = model.disc.n_local;
-        let symbolic = SymbolicSparseColMat::new_checked(
+        let pat = &model.pattern;
+        let symbolic =
+            SymbolicSparseColMat::new_checked(n, n, pat.col_ptr.clone(), None, pat.row_idx.clone());
+        let full_symbolic = SymbolicSparseColMat::new_checked(
             n,
             n,
-            model.pattern.col_ptr.clone(),
+            pat.full_col_ptr.clone(),
             None,
-            model.pattern.row_idx.clone(),
+            pat.full_row_idx.clone(),
         );
-        let cholesky = Cholesky::new(&symbolic, model.options.split_factorisation);
+        let cholesky = Cholesky::new(
+            &full_symbolic,
+            &pat.full_to_lower,
+            model.options.split_factorisation,
+        );
         Self {
             u: vec![0.0; n],
             activation: 0.0,
@@ -539,6 +571,7 @@ impl FemWorkspace {
             residual: vec![0.0; n],
             values: vec![0.0; model.nnz()],
             symbolic,
+            full_symbolic,
             cholesky,
             lu: None,
             scratch: (0..model.pattern.parts.len())
@@ -586,7 +619,8 @@ enum TangentMode {
 }
 
 /// Assembles the residual (into `residual`) and, if `values` is given, the tangent (in the
-/// model's CSC pattern, before boundary conditions) at displacement `u`. Returns `false` if
+/// model's CSC pattern, the lower triangle of the symmetric tangent, before boundary
+/// conditions; see [`FemModel::tangent_times`]) at displacement `u`. Returns `false` if
 /// an element is inverted (`J <= 0` or `theta <= 0`) or a value is not finite.
 pub fn assemble(
     model: &FemModel,
@@ -930,26 +964,25 @@ fn assemble_part<S: pulp::Simd>(simd: S, job: AssemblePart<'_>) -> bool {
                 if !owned(ca) {
                     continue;
                 }
-                // Row offsets (within a column of control point `ca`) of the blocks of
-                // the element's control points.
-                for (o, &p) in s.offsets.iter_mut().zip(&pos[la * nl..(la + 1) * nl]) {
-                    *o = 3 * p as usize;
-                }
-                // Column (a, i), rows (b, j): K[(b, j), (a, i)] = K[(a, i), (b, j)], read
-                // from the stored block (i, j) or, for i > j, the transpose of (j, i).
+                // Column (a, i), rows (b, j) of the lower triangle (`b > a`, or `b = a`
+                // and `j >= i`), at offset `3 q + j - i` (see `Pattern`):
+                // K[(b, j), (a, i)] = K[(a, i), (b, j)], read from the stored block (i, j)
+                // or, for i > j, the transpose of (j, i).
+                let prow = &pos[la * nl..(la + 1) * nl];
                 for i in 0..3 {
                     let col = &mut vals[cp_[3 * ca + i] - v_base..cp_[3 * ca + i + 1] - v_base];
                     for jj in 0..3 {
                         let (blk, transposed) = upper_block(i, jj);
-                        if transposed {
-                            for (lb, &o) in s.offsets.iter().enumerate() {
-                                col[o + jj] += s.ke[(blk * nl + lb) * np + la];
+                        for (lb, &q) in prow.iter().enumerate() {
+                            if q == u32::MAX || (q == 0 && jj < i) {
+                                continue;
                             }
-                        } else {
-                            let krow = &s.ke[(blk * nl + la) * np..(blk * nl + la) * np + nl];
-                            for (&o, &k) in s.offsets.iter().zip(krow) {
-                                col[o + jj] += k;
-                            }
+                            let k = if transposed {
+                                s.ke[(blk * nl + lb) * np + la]
+                            } else {
+                                s.ke[(blk * nl + la) * np + lb]
+                            };
+                            col[3 * q as usize + jj - i] += k;
                         }
                     }
                 }
@@ -1041,9 +1074,12 @@ fn factor_solve(
         ws.values[s] -= added;
     }
     ws.du.copy_from_slice(&ws.rhs);
-    let mat = SparseColMatRef::new(ws.symbolic.as_ref(), &ws.values);
+    // LU reads the whole matrix: both triangles, from the stored lower one (this last
+    // resort allocates).
+    let full: Vec<f64> = pat.full_to_lower.iter().map(|&s| ws.values[s]).collect();
+    let mat = SparseColMatRef::new(ws.full_symbolic.as_ref(), &full);
     if ws.lu.is_none() {
-        ws.lu = SymbolicLu::try_new(ws.symbolic.as_ref()).ok();
+        ws.lu = SymbolicLu::try_new(ws.full_symbolic.as_ref()).ok();
     }
     let sym = ws.lu.clone()?;
     let lu = Lu::try_new_with_symbolic(sym, mat).ok()?;
@@ -1292,15 +1328,17 @@ fn newton_step(
                 ws.rhs[i] = if fixed[i] { 0.0 } else { -ws.residual[i] };
             }
             if moves_supports {
+                // Columns of the moving supports, both triangles (the full pattern's slots
+                // mapped to the stored lower triangle).
                 let pat = &model.pattern;
                 for col in 0..n {
                     if ws.ddu[col] == 0.0 {
                         continue;
                     }
-                    for s in pat.col_ptr[col]..pat.col_ptr[col + 1] {
-                        let row = pat.row_idx[s];
+                    for s in pat.full_col_ptr[col]..pat.full_col_ptr[col + 1] {
+                        let row = pat.full_row_idx[s];
                         if !fixed[row] {
-                            ws.rhs[row] -= ws.values[s] * ws.ddu[col];
+                            ws.rhs[row] -= ws.values[pat.full_to_lower[s]] * ws.ddu[col];
                         }
                     }
                 }
@@ -1499,4 +1537,92 @@ fn sync_pressure(model: &FemModel, ws: &mut FemWorkspace) -> bool {
         }
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::fusiform::{FIBRE_DIRECTION, MuscleEntry, build_fusiform};
+    use crate::fem::{FemOptions, MuscleMaterial};
+
+    #[test]
+    fn the_lower_triangle_and_its_full_map_hold_the_whole_symmetric_tangent() {
+        let entry = MuscleEntry::by_name("biceps_long").expect("known");
+        let m = build_fusiform(&entry.spec(2, 3)).expect("solid");
+        let model = FemModel::new(
+            m.solid.clone(),
+            FIBRE_DIRECTION,
+            MuscleMaterial::default(),
+            FemOptions::default(),
+            &[],
+        )
+        .expect("model");
+        let n = model.n_dofs();
+        let pat = &model.pattern;
+        // Lower triangle, rows sorted; the full pattern maps each entry and its transpose
+        // to the same stored slot.
+        for col in 0..n {
+            let rows = &pat.row_idx[pat.col_ptr[col]..pat.col_ptr[col + 1]];
+            assert!(rows.iter().all(|&r| r >= col), "column {col}: {rows:?}");
+            assert!(rows.windows(2).all(|w| w[0] < w[1]));
+            assert_eq!(rows.first(), Some(&col), "the diagonal comes first");
+            for s in pat.full_col_ptr[col]..pat.full_col_ptr[col + 1] {
+                let row = pat.full_row_idx[s];
+                let lower = pat.full_to_lower[s];
+                assert_eq!(pat.row_idx[lower], row.max(col));
+                assert!(
+                    (pat.col_ptr[row.min(col)]..pat.col_ptr[row.min(col) + 1]).contains(&lower)
+                );
+            }
+        }
+        // Every pair of coupled DOFs, once in each triangle of the full pattern.
+        let full_nnz = pat.full_row_idx.len();
+        assert_eq!(full_nnz, 2 * model.nnz() - n);
+        // The tangent at a stretched, activated state: `tangent_times` (lower triangle and
+        // its mirror) agrees with the product of the full matrix rebuilt through the map.
+        let mut u = vec![0.0; n];
+        for a in 0..model.solid.n_points() {
+            let p = model.solid.point(a);
+            u[3 * a] = 0.02 * p[1];
+            u[3 * a + 1] = -0.03 * p[0] + 0.01 * p[2];
+            u[3 * a + 2] = 0.08 * p[2];
+        }
+        let zero = vec![0.0; n];
+        let mut r = vec![0.0; n];
+        let mut vals = vec![0.0; model.nnz()];
+        assert!(assemble(
+            &model,
+            &u,
+            0.5,
+            0.0,
+            &zero,
+            &mut r,
+            Some(&mut vals)
+        ));
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut y = vec![0.0; n];
+        model.tangent_times(&vals, &x, &mut y);
+        let mut y_full = vec![0.0; n];
+        for col in 0..n {
+            for s in pat.full_col_ptr[col]..pat.full_col_ptr[col + 1] {
+                y_full[pat.full_row_idx[s]] += vals[pat.full_to_lower[s]] * x[col];
+            }
+        }
+        let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (a, b) in y.iter().zip(&y_full) {
+            assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b}");
+        }
+        // And the refinement's residual `b - A x` from the lower triangle.
+        let (mut res, mut t) = (vec![0.0; n], vec![0.0; n]);
+        symmetric_residual(
+            &pat.col_ptr,
+            &pat.row_idx,
+            &vals,
+            &x,
+            &y_full,
+            &mut res,
+            &mut t,
+        );
+        assert!(res.iter().all(|v| v.abs() <= 1e-12 * scale));
+    }
 }

@@ -80,8 +80,15 @@ struct Domain {
 
 impl Domain {
     /// The domain whose local DOFs are `global` (interior first, then the `ns` separator
-    /// DOFs), with the entries of the global pattern `col_ptr`, `row_idx` among them.
-    fn new(global: Vec<usize>, ns: usize, col_ptr: &[usize], row_idx: &[usize]) -> Option<Self> {
+    /// DOFs), with the entries of the global pattern `col_ptr`, `row_idx` among them, their
+    /// values read from the slots `value_slot[slot]`.
+    fn new(
+        global: Vec<usize>,
+        ns: usize,
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        value_slot: &[usize],
+    ) -> Option<Self> {
         let n = col_ptr.len() - 1;
         let nd = global.len();
         let mut local = vec![usize::MAX; n];
@@ -104,7 +111,7 @@ impl Domain {
             column.sort_unstable();
             for &(il, slot) in &column {
                 lrow_idx.push(il);
-                src.push(slot);
+                src.push(value_slot[slot]);
             }
             lcol_ptr.push(lrow_idx.len());
         }
@@ -395,10 +402,16 @@ pub(crate) struct SplitLdlt {
 }
 
 impl SplitLdlt {
-    /// The split of the `n x n` symmetric pattern `col_ptr`, `row_idx` (both triangles
-    /// stored, rows sorted), or `None` if it has fewer than `min_dofs` DOFs or no narrow
-    /// separator near its middle.
-    pub(crate) fn new(col_ptr: &[usize], row_idx: &[usize], min_dofs: usize) -> Option<Self> {
+    /// The split of the `n x n` symmetric pattern `col_ptr`, `row_idx` (both triangles,
+    /// rows sorted) of a matrix whose values are stored elsewhere, entry `slot` of the
+    /// pattern at `value_slot[slot]` (e.g. the lower triangle only), or `None` if it has
+    /// fewer than `min_dofs` DOFs or no narrow separator near its middle.
+    pub(crate) fn new(
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        value_slot: &[usize],
+        min_dofs: usize,
+    ) -> Option<Self> {
         let n = col_ptr.len().checked_sub(1)?;
         if n < min_dofs {
             return None;
@@ -431,14 +444,14 @@ impl SplitLdlt {
         let sep: Vec<usize> = (s0..s1).collect();
         let first: Vec<usize> = (0..s0).chain(sep.iter().copied()).collect();
         let second: Vec<usize> = (s1..n).rev().chain(sep.iter().copied()).collect();
-        let d1 = Domain::new(first, ns, col_ptr, row_idx)?;
-        let d2 = Domain::new(second, ns, col_ptr, row_idx)?;
+        let d1 = Domain::new(first, ns, col_ptr, row_idx, value_slot)?;
+        let d2 = Domain::new(second, ns, col_ptr, row_idx, value_slot)?;
         let mut ass = Vec::new();
         for j in s0..s1 {
             for slot in col_ptr[j]..col_ptr[j + 1] {
                 let i = row_idx[slot];
                 if (s0..s1).contains(&i) {
-                    ass.push(((j - s0) * ns + (i - s0), slot));
+                    ass.push(((j - s0) * ns + (i - s0), value_slot[slot]));
                 }
             }
         }
@@ -658,7 +671,8 @@ mod tests {
     fn check(dims: [usize; 3], negative_dofs: &[usize]) -> usize {
         let (col_ptr, row_idx, val) = grid_matrix(dims, negative_dofs);
         let n = col_ptr.len() - 1;
-        let mut split = SplitLdlt::new(&col_ptr, &row_idx, 0).expect("a split");
+        let identity: Vec<usize> = (0..row_idx.len()).collect();
+        let mut split = SplitLdlt::new(&col_ptr, &row_idx, &identity, 0).expect("a split");
         // Two layers of nodes separate the domains.
         assert_eq!(split.sep.len(), 2 * 3 * dims[0] * dims[1]);
         let negative = split.factor(&val).expect("no vanishing pivot");
@@ -694,14 +708,16 @@ mod tests {
     #[test]
     fn split_ldlt_declines_small_or_unsplittable_patterns() {
         let (col_ptr, row_idx, _) = grid_matrix([3, 3, 24], &[]);
+        let identity: Vec<usize> = (0..row_idx.len()).collect();
         assert!(
-            SplitLdlt::new(&col_ptr, &row_idx, MIN_DOFS).is_none(),
+            SplitLdlt::new(&col_ptr, &row_idx, &identity, MIN_DOFS).is_none(),
             "too small"
         );
         // A cube: any separator near the middle is wide.
         let (col_ptr, row_idx, _) = grid_matrix([6, 6, 6], &[]);
+        let identity: Vec<usize> = (0..row_idx.len()).collect();
         assert!(
-            SplitLdlt::new(&col_ptr, &row_idx, 0).is_none(),
+            SplitLdlt::new(&col_ptr, &row_idx, &identity, 0).is_none(),
             "no narrow separator"
         );
     }
