@@ -6,7 +6,8 @@
 use super::fusiform::{FIBRE_DIRECTION, MuscleSolid};
 use super::output::{face_reaction, sample_stress};
 use super::solver::{
-    FemWorkspace, LoadCase, SolveReport, SolveStatus, assemble, solve, solve_with_load_steps,
+    FemWorkspace, LoadCase, SolveReport, SolveStatus, assemble_residual, solve,
+    solve_with_load_steps,
 };
 use super::{FemError, FemModel, FemOptions, MuscleMaterial, Volumetric};
 
@@ -159,10 +160,10 @@ impl MuscleProblem {
         ws.u.copy_from_slice(&prediction.u);
         ws.activation = activation;
         let own_forces = std::mem::replace(&mut ws.f_ext, vec![0.0; model.n_dofs()]);
-        let mut r0 = vec![0.0; model.n_dofs()];
-        let report = if assemble(model, &ws.u, activation, 0.0, &ws.f_ext, &mut r0, None) {
+        ws.load_factor = 0.0;
+        let report = if assemble_residual(model, ws) {
             for (i, f) in ws.f_ext.iter_mut().enumerate() {
-                *f = if model.fixed[i] { 0.0 } else { r0[i] };
+                *f = if model.fixed[i] { 0.0 } else { ws.residual[i] };
             }
             ws.load_factor = 1.0;
             Some(solve_with_load_steps(model, ws, &target, 1))

@@ -618,6 +618,23 @@ enum TangentMode {
     WithoutPressureGeometric,
 }
 
+/// [`assemble`]'s residual at the workspace's displacements, activation and load factor,
+/// into `ws.residual`, with the workspace's scratch (no allocation).
+pub(crate) fn assemble_residual(model: &FemModel, ws: &mut FemWorkspace) -> bool {
+    assemble_with(
+        model,
+        &ws.u,
+        None,
+        ws.activation,
+        ws.load_factor,
+        &ws.f_ext,
+        &mut ws.residual,
+        None,
+        TangentMode::Exact,
+        &mut ws.scratch,
+    )
+}
+
 /// Assembles the residual (into `residual`) and, if `values` is given, the tangent (in the
 /// model's CSC pattern, the lower triangle of the symmetric tangent, before boundary
 /// conditions; see [`FemModel::tangent_times`]) at displacement `u`. Returns `false` if
