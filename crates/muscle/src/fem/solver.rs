@@ -1530,18 +1530,7 @@ fn pressure_step(model: &FemModel, ws: &mut FemWorkspace) {
 /// Makes the three-field state consistent with the displacements: `theta_e = J_bar_e(u)`,
 /// `p_e = U'(theta_e)` (at the start of a solve, whatever set `u`).
 fn sync_pressure(model: &FemModel, ws: &mut FemWorkspace) -> bool {
-    let ok = assemble_with(
-        model,
-        &ws.u,
-        None,
-        ws.activation,
-        ws.load_factor,
-        &ws.f_ext,
-        &mut ws.residual,
-        None,
-        TangentMode::Exact,
-        &mut ws.scratch,
-    );
+    let ok = assemble_residual(model, ws);
     if !ok || model.options.volumetric != Volumetric::MeanDilatation {
         return ok;
     }

@@ -245,10 +245,13 @@ impl Domain {
         true
     }
 
-    /// The supernodes of the factors: `(begin, end, first value, rows, pattern below)`.
+    /// The supernodes of the factors: their columns `begin..end`, the diagonal block (`D` on
+    /// its diagonal, `L`'s unit diagonal implied) and the block below it, and the rows of
+    /// that block.
     fn supernodes(
         &self,
-    ) -> impl DoubleEndedIterator<Item = (usize, usize, usize, usize, &[usize])> {
+    ) -> impl DoubleEndedIterator<Item = (usize, usize, MatRef<'_, f64>, MatRef<'_, f64>, &[usize])>
+    {
         let sn = match self.symbolic.raw() {
             SymbolicCholeskyRaw::Supernodal(sn) => Some(sn),
             SymbolicCholeskyRaw::Simplicial(_) => None,
@@ -256,10 +259,13 @@ impl Domain {
         (0..sn.map_or(0, |sn| sn.n_supernodes())).filter_map(move |k| {
             let sn = sn?;
             let (begin, end) = (sn.supernode_begin()[k], sn.supernode_end()[k]);
-            let val_start = sn.col_ptr_for_val()[k];
-            let nrows = (sn.col_ptr_for_val()[k + 1] - val_start) / (end - begin).max(1);
+            let ncols = end - begin;
+            let vals = &self.l_values[sn.col_ptr_for_val()[k]..sn.col_ptr_for_val()[k + 1]];
+            let nrows = vals.len() / ncols.max(1);
+            let (top, bot) =
+                MatRef::from_column_major_slice(vals, nrows, ncols).split_at_row(ncols);
             let below = &sn.row_idx()[sn.col_ptr_for_row_idx()[k]..sn.col_ptr_for_row_idx()[k + 1]];
-            Some((begin, end, val_start, nrows, below))
+            Some((begin, end, top, bot, below))
         })
     }
 
@@ -273,15 +279,8 @@ impl Domain {
         }
         x[n_int..].iter_mut().for_each(|v| *v = 0.0);
         let mut tmp = std::mem::take(&mut self.tmp);
-        for (begin, end, val_start, nrows, below) in self.supernodes() {
-            let ncols = end - begin;
-            let ls = MatRef::from_column_major_slice(
-                &self.l_values[val_start..val_start + nrows * ncols],
-                nrows,
-                ncols,
-            );
-            let (top, bot) = ls.split_at_row(ncols);
-            let mut x_top = MatMut::from_column_major_slice_mut(&mut x[begin..end], ncols, 1);
+        for (begin, end, top, bot, below) in self.supernodes() {
+            let mut x_top = MatMut::from_column_major_slice_mut(&mut x[begin..end], end - begin, 1);
             solve_unit_lower_triangular_in_place(top, x_top.rb_mut(), Par::Seq);
             let t = &mut tmp[..below.len()];
             matmul(
@@ -322,9 +321,9 @@ impl Domain {
         let n_int = self.n_int;
         let ns = xs.len();
         let mut x = std::mem::take(&mut self.x);
-        for (begin, end, val_start, nrows, _) in self.supernodes() {
+        for (begin, end, top, _, _) in self.supernodes() {
             for j in begin..end.min(n_int) {
-                x[j] /= self.l_values[val_start + (j - begin) * nrows + (j - begin)];
+                x[j] /= top[(j - begin, j - begin)];
             }
         }
         for j in 0..ns {
@@ -332,14 +331,8 @@ impl Domain {
             x[n_int + j] = col.iter().zip(&xs[j..]).map(|(l, v)| l * v).sum();
         }
         let mut tmp = std::mem::take(&mut self.tmp);
-        for (begin, end, val_start, nrows, below) in self.supernodes().rev() {
+        for (begin, end, top, bot, below) in self.supernodes().rev() {
             let ncols = end - begin;
-            let ls = MatRef::from_column_major_slice(
-                &self.l_values[val_start..val_start + nrows * ncols],
-                nrows,
-                ncols,
-            );
-            let (top, bot) = ls.split_at_row(ncols);
             let t = &mut tmp[..below.len()];
             for (v, &i) in t.iter_mut().zip(below) {
                 *v = x[i];
