@@ -102,8 +102,9 @@ pub struct FemOptions {
     pub chord_ratio: f64,
     /// Factorise the tangent's `L D L^T` in two domains side by side, one per thread (one-way
     /// dissection), where the machine has two threads or more and the tangent has a narrow
-    /// separator near its middle (a long, thin solid); otherwise, and with `false`, whole on
-    /// one thread.
+    /// separator near its middle (a long, thin solid) such that the larger domain's
+    /// factorisation costs at most 3/4 of the whole's; otherwise, and with `false`, whole on
+    /// one thread. The two give the same solves to round-off.
     pub split_factorisation: bool,
 }
 
