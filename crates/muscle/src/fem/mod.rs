@@ -196,8 +196,11 @@ impl Part {
 /// than 64 elements per thread), where spawning costs more than it saves.
 fn assembly_threads(n_elements: usize) -> usize {
     let hw = std::thread::available_parallelism().map_or(1, |n| n.get());
-    hw.min(8).min(n_elements / 64).max(1)
+    hw.min(MAX_PARTS).min(n_elements / 64).max(1)
 }
+
+/// Most parts (threads) of the assembly.
+pub(crate) const MAX_PARTS: usize = 8;
 
 impl FemModel {
     /// Compiles a model of `solid` with fibres along parametric direction `fibre_dir` and

@@ -25,7 +25,7 @@ use faer::{Conj, Par, Side};
 
 use super::material::{Mat3, Tangent, add_d2j, cofactor, det3, piola_and_tangent};
 use super::split_ldlt::{self, SplitLdlt};
-use super::{FemModel, Part, Volumetric};
+use super::{FemModel, MAX_PARTS, Part, Volumetric};
 
 /// Target of a solve: prescribed displacements, activation, external load factor.
 #[derive(Debug, Clone, PartialEq)]
@@ -335,8 +335,8 @@ fn symmetric_residual(
     r: &mut [f64],
     t: &mut [f64],
 ) {
-    std::thread::scope(|scope| {
-        scope.spawn(|| {
+    rayon_core::join(
+        || {
             t.iter_mut().for_each(|v| *v = 0.0);
             for (col, &xc) in x.iter().enumerate() {
                 for s in col_ptr[col]..col_ptr[col + 1] {
@@ -346,15 +346,17 @@ fn symmetric_residual(
                     }
                 }
             }
-        });
-        for (col, ri) in r.iter_mut().enumerate() {
-            let mut acc = b[col];
-            for s in col_ptr[col]..col_ptr[col + 1] {
-                acc -= val[s] * x[row_idx[s]];
+        },
+        || {
+            for (col, ri) in r.iter_mut().enumerate() {
+                let mut acc = b[col];
+                for s in col_ptr[col]..col_ptr[col + 1] {
+                    acc -= val[s] * x[row_idx[s]];
+                }
+                *ri = acc;
             }
-            *ri = acc;
-        }
-    });
+        },
+    );
     for (ri, ti) in r.iter_mut().zip(t.iter()) {
         *ri -= ti;
     }
@@ -733,16 +735,23 @@ fn assemble_with(
             _ => false,
         };
     }
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = parts
+    // The parts on the thread pool's persistent threads (a thread spawned per part and
+    // assembly cost 16-50 us on this machine, and several hundred when the other core is
+    // busy; a pool's job, a few).
+    let mut ok = [true; MAX_PARTS];
+    rayon_core::scope(|scope| {
+        for ((((part, r), v), s), ok) in parts
             .iter()
             .zip(r_slices)
             .zip(v_slices)
             .zip(scratch.iter_mut())
-            .map(|(((part, r), v), s)| scope.spawn(move || run(part, r, v, s)))
-            .collect();
-        handles.into_iter().all(|h| h.join().unwrap_or(false))
-    })
+            .zip(ok.iter_mut())
+        {
+            let run = &run;
+            scope.spawn(move |_| *ok = run(part, r, v, s));
+        }
+    });
+    ok.iter().all(|&k| k)
 }
 
 /// The assembly of one part, compiled for the best instruction set the processor offers
@@ -1136,7 +1145,20 @@ pub fn solve(model: &FemModel, ws: &mut FemWorkspace, target: &LoadCase) -> Solv
 /// [`solve`] starting with `load_steps` load steps (at least 1) in place of
 /// [`FemOptions::load_steps`](super::FemOptions::load_steps): e.g. one, from a start that is
 /// already close to the target's equilibrium (each step may still be halved on failure).
+///
+/// The solve runs on a thread of the `rayon` pool, whose other threads take the parallel
+/// halves of its assemblies and factorisations: the calling thread waits, and no third
+/// thread competes for the cores with the serial parts.
 pub fn solve_with_load_steps(
+    model: &FemModel,
+    ws: &mut FemWorkspace,
+    target: &LoadCase,
+    load_steps: usize,
+) -> SolveReport {
+    rayon_core::scope(|_| solve_on_pool(model, ws, target, load_steps))
+}
+
+fn solve_on_pool(
     model: &FemModel,
     ws: &mut FemWorkspace,
     target: &LoadCase,

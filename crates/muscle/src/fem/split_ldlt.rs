@@ -1,5 +1,5 @@
 //! `L D L^T` of a banded symmetric matrix in two domains factorised side by side, one per
-//! thread: one-way dissection (George & Liu, *Computer Solution of Large Sparse Positive
+//! thread (`rayon_core::join` on the pool's persistent threads): one-way dissection (George & Liu, *Computer Solution of Large Sparse Positive
 //! Definite Systems*, Prentice-Hall 1981, ch. 6).
 //!
 //! The tangent of a long, thin muscle solid in its own control-point order (the axial index
@@ -475,11 +475,7 @@ impl SplitLdlt {
     /// matrix's negative eigenvalues), or `None` if a pivot vanishes.
     pub(crate) fn factor(&mut self, values: &[f64]) -> Option<usize> {
         let [d1, d2] = &mut self.domains;
-        let (ok1, ok2) = std::thread::scope(|scope| {
-            let h = scope.spawn(|| d2.factor(values));
-            let ok1 = d1.factor(values);
-            (ok1, h.join().unwrap_or(false))
-        });
+        let (ok1, ok2) = rayon_core::join(|| d1.factor(values), || d2.factor(values));
         if !(ok1 && ok2) {
             return None;
         }
@@ -518,10 +514,7 @@ impl SplitLdlt {
     pub(crate) fn solve(&mut self, x: &mut [f64]) {
         let [d1, d2] = &mut self.domains;
         let b: &[f64] = x;
-        std::thread::scope(|scope| {
-            scope.spawn(|| d2.first_pass(b));
-            d1.first_pass(b);
-        });
+        rayon_core::join(|| d1.first_pass(b), || d2.first_pass(b));
         let ns = self.xs.len();
         for (k, xs) in self.xs.iter_mut().enumerate() {
             *xs = b[self.sep.start + k] - d1.g[k] - d2.g[k];
@@ -538,10 +531,7 @@ impl SplitLdlt {
             );
         }
         let xs: &[f64] = &self.xs;
-        std::thread::scope(|scope| {
-            scope.spawn(|| d2.second_pass(xs));
-            d1.second_pass(xs);
-        });
+        rayon_core::join(|| d1.second_pass(xs), || d2.second_pass(xs));
         for d in [&*d1, &*d2] {
             for (&g, &v) in d.global[..d.n_int].iter().zip(&d.x) {
                 x[g] = v;
