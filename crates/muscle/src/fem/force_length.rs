@@ -314,9 +314,9 @@ fn predict_bundle(
     // z(w) / L0 at the cells' ends.
     let mut z_cells = Vec::with_capacity(BUNDLE_CELLS + 1);
     z_cells.push(0.0);
-    for q in 0..BUNDLE_CELLS {
+    for (q, ia) in inv_area.iter().enumerate() {
         let last = z_cells[q];
-        z_cells.push(last + fibre_stretch(tension, (q as f64 + 0.5) * dw) * dw);
+        z_cells.push(last + stretch_at_stress(tension * ia) * dw);
     }
     let z_at = |w: f64| -> f64 {
         let x = (w.clamp(0.0, 1.0) * BUNDLE_CELLS as f64).min(BUNDLE_CELLS as f64);

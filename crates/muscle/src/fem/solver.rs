@@ -134,9 +134,9 @@ pub struct FemWorkspace {
 /// ordering is the better (fewer non-zeros in `L`) of approximate minimum degree and the
 /// model's own control-point order, which is banded for the long, thin muscle solids (the
 /// axial index varies slowest). `L`'s values and the scratch are allocated here, once.
-/// Where the tangent splits into two domains at a narrow separator and their factors are
-/// hardly larger than the whole's, `L D L^T` runs on the two domains side by side
-/// ([`SplitLdlt`]).
+/// Where the tangent splits into two domains at a narrow separator and the larger domain's
+/// factorisation costs at most 3/4 of the whole's, `L D L^T` runs on the two domains side
+/// by side ([`SplitLdlt`]).
 struct Cholesky {
     symbolic: Option<SymbolicCholesky<usize>>,
     split: Option<SplitLdlt>,

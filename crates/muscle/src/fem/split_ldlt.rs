@@ -192,46 +192,41 @@ impl Domain {
         {
             return false;
         }
-        let SymbolicCholeskyRaw::Supernodal(sn) = self.symbolic.raw() else {
+        if !matches!(self.symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_)) {
             return false;
-        };
+        }
         let ns = self.g.len();
         let n_int = self.n_int;
-        self.l_ss.iter_mut().for_each(|v| *v = 0.0);
-        self.negative = 0;
-        // Supernode `k`: columns `[begin, end)`, stored column-major with `nrows` rows, the
-        // diagonal block's then those of the pattern below it (faer keeps `D` on the
-        // diagonal and `L`'s unit diagonal implied).
-        for k in 0..sn.n_supernodes() {
-            let (begin, end) = (sn.supernode_begin()[k], sn.supernode_end()[k]);
-            let ncols = end - begin;
-            let val_start = sn.col_ptr_for_val()[k];
-            let nrows = (sn.col_ptr_for_val()[k + 1] - val_start) / ncols.max(1);
-            let below = &sn.row_idx()[sn.col_ptr_for_row_idx()[k]..sn.col_ptr_for_row_idx()[k + 1]];
+        let (mut l_ss, mut w) = (std::mem::take(&mut self.l_ss), std::mem::take(&mut self.w));
+        l_ss.iter_mut().for_each(|v| *v = 0.0);
+        let mut negative = 0;
+        for (begin, end, top, bot, below) in self.supernodes() {
             for j in begin..end {
-                let col = &self.l_values[val_start + (j - begin) * nrows..][..nrows];
-                let d = col[j - begin];
+                let jl = j - begin;
+                let d = top[(jl, jl)];
                 if j < n_int {
                     if d < 0.0 {
-                        self.negative += 1;
+                        negative += 1;
                     }
                     continue;
                 }
-                // Column `j - n_int` of `L_ss D_ss`, unit diagonal scaled by `D`; all its
+                // Column `j - n_int` of `L_ss` (unit diagonal) and of `L_ss D_ss`; all its
                 // rows are separator rows (they follow `j`).
                 let js = j - n_int;
-                let w = &mut self.l_ss[js * ns..(js + 1) * ns];
-                w[js] = 1.0;
-                w[j + 1 - n_int..end - n_int].copy_from_slice(&col[j + 1 - begin..end - begin]);
-                for (t, &i) in below.iter().enumerate() {
-                    w[i - n_int] = col[ncols + t];
+                let col = &mut l_ss[js * ns..(js + 1) * ns];
+                col[js] = 1.0;
+                for i in j + 1..end {
+                    col[i - n_int] = top[(i - begin, jl)];
                 }
-                let wd = &mut self.w[js * ns..(js + 1) * ns];
-                for (a, b) in wd.iter_mut().zip(&self.l_ss[js * ns..(js + 1) * ns]) {
+                for (t, &i) in below.iter().enumerate() {
+                    col[i - n_int] = bot[(t, jl)];
+                }
+                for (a, b) in w[js * ns..(js + 1) * ns].iter_mut().zip(col.iter()) {
                     *a = b * d;
                 }
             }
         }
+        (self.l_ss, self.w, self.negative) = (l_ss, w, negative);
         if ns > 0 {
             matmul(
                 MatMut::from_column_major_slice_mut(&mut self.s_d, ns, ns),
