@@ -29,6 +29,13 @@ if cargo tree -p skeleton -p optim -p muscle -p ergonomics -e normal --prefix no
   exit 1
 fi
 
+echo "== nothing reads outside the repository"
+if grep -rnE '\.\./shared|/work/shared|\.\./\.\./\.\./' --include='*.rs' --include='*.py' --include='*.sh' \
+    --include='*.toml' --exclude=check.sh crates src tests scripts bench; then
+  echo "error: a file reads outside the repository (reference data belongs in data/)" >&2
+  exit 1
+fi
+
 echo "== cargo doc"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 

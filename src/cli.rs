@@ -21,7 +21,7 @@ struct Cli {
     #[arg(long, value_name = "FILE")]
     scene: Option<PathBuf>,
     /// Use this OBJ human mesh as the avatar, bound to the skeleton automatically (e.g.
-    /// ../shared/data/mesh/makehuman_base.obj).
+    /// data/mesh/makehuman_base.obj).
     #[arg(long, value_name = "FILE.obj")]
     avatar: Option<PathBuf>,
     #[command(subcommand)]

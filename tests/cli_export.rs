@@ -31,16 +31,13 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// Runs the Khronos validator on `files`; `None` when it is not installed (a failure when
-/// CI=true).
-fn validate(files: &[&Path]) -> Option<Vec<serde_json::Value>> {
+/// Runs the Khronos validator on `files` (a validator that is not installed fails the test).
+fn validate(files: &[&Path]) -> Vec<serde_json::Value> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/gltf-validator");
-    if !dir.join("node_modules/gltf-validator").is_dir() {
-        let msg = "Khronos glTF-Validator not installed (run scripts/setup.sh)";
-        assert!(std::env::var("CI").map_or(true, |v| v != "true"), "{msg}");
-        eprintln!("skipped: {msg}");
-        return None;
-    }
+    assert!(
+        dir.join("node_modules/gltf-validator").is_dir(),
+        "Khronos glTF-Validator not installed (run scripts/setup.sh)"
+    );
     let out = Command::new("node")
         .arg(dir.join("validate-gltf.mjs"))
         .args(files)
@@ -48,11 +45,9 @@ fn validate(files: &[&Path]) -> Option<Vec<serde_json::Value>> {
         .expect("run node");
     let text = String::from_utf8_lossy(&out.stdout);
     eprintln!("{text}");
-    Some(
-        text.lines()
-            .map(|l| serde_json::from_str(l).expect("report"))
-            .collect(),
-    )
+    text.lines()
+        .map(|l| serde_json::from_str(l).expect("report"))
+        .collect()
 }
 
 #[test]
@@ -93,14 +88,12 @@ fn export_writes_glb_gltf_and_bvh_of_the_solved_posture() {
             assert_eq!(back.posture[name], value.as_f64().expect("angle"), "{name}");
         }
     }
-    if let Some(reports) = validate(&[&glb, &gltf]) {
-        for r in reports {
-            assert_eq!(
-                (r["numErrors"].as_u64(), r["numWarnings"].as_u64()),
-                (Some(0), Some(0)),
-                "{r}"
-            );
-        }
+    for r in validate(&[&glb, &gltf]) {
+        assert_eq!(
+            (r["numErrors"].as_u64(), r["numWarnings"].as_u64()),
+            (Some(0), Some(0)),
+            "{r}"
+        );
     }
     // Exactly one output format.
     let out = mannequin(&["export", &sc]);
@@ -131,10 +124,9 @@ fn motion_exports_a_gltf_animation_and_a_bvh() {
     // The last frame's motion data: the final posture.
     let bytes = std::fs::read(&glb).expect("glb");
     assert_eq!(&bytes[..4], b"glTF");
-    if let Some(reports) = validate(&[&glb]) {
-        assert_eq!(reports[0]["numErrors"], 0, "{}", reports[0]);
-        assert_eq!(reports[0]["numWarnings"], 0, "{}", reports[0]);
-    }
+    let reports = validate(&[&glb]);
+    assert_eq!(reports[0]["numErrors"], 0, "{}", reports[0]);
+    assert_eq!(reports[0]["numWarnings"], 0, "{}", reports[0]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -16,8 +16,10 @@ fn temp(name: &str) -> PathBuf {
     dir.join(name)
 }
 
-fn under_ci() -> bool {
-    std::env::var("CI").is_ok_and(|v| v.eq_ignore_ascii_case("true") || v == "1")
+/// Whether `MANNEQUIN_SKIP_GPU=1` asks to skip when there is no wgpu adapter (without it, a
+/// missing adapter fails the test).
+fn skip_gpu() -> bool {
+    std::env::var("MANNEQUIN_SKIP_GPU").is_ok_and(|v| v == "1")
 }
 
 #[test]
@@ -36,8 +38,8 @@ fn renders_the_default_scene_and_a_scene_file() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     // Straight to stderr (past libtest's capture): the adapter shows in CI logs.
     let _ = std::io::Write::write_all(&mut std::io::stderr(), stderr.as_bytes());
-    if !out.status.success() && stderr.contains("no wgpu adapter") && !under_ci() {
-        eprintln!("SKIPPED: no wgpu adapter (set CI=true to make this fail)");
+    if !out.status.success() && stderr.contains("no wgpu adapter") && skip_gpu() {
+        eprintln!("SKIPPED (MANNEQUIN_SKIP_GPU=1): no wgpu adapter");
         return;
     }
     assert!(out.status.success(), "{stderr}");
@@ -134,8 +136,8 @@ fn render_draws_the_solved_posture_unless_asked_for_the_initial_one() {
     };
     let out = run(&solved, &[]);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    if !out.status.success() && stderr.contains("no wgpu adapter") && !under_ci() {
-        eprintln!("SKIPPED: no wgpu adapter (set CI=true to make this fail)");
+    if !out.status.success() && stderr.contains("no wgpu adapter") && skip_gpu() {
+        eprintln!("SKIPPED (MANNEQUIN_SKIP_GPU=1): no wgpu adapter");
         return;
     }
     assert!(out.status.success(), "{stderr}");

@@ -13,7 +13,7 @@ use muscle::fem::{FemOptions, FemWorkspace, MuscleMaterial, Quadrature, SolveSta
 /// `f_p = P1 (exp(P2 (lambda - 1)) - 1)` for `1 < lambda < lambda*`, continued linearly
 /// (`P3 lambda + P4`) beyond `lambda* = 1.4`, and active parabolas
 /// `f_a = 1 - 4 (1 - lambda)^2` for `0.6 < lambda < 1.4`, `9 (lambda - 1.6)^2` up to 1.6 (the
-/// project's reference file `shared/data/muscle_fe_blemker2005.toml`, with
+/// project's reference file `data/muscle_fe_blemker2005.toml`, with
 /// `sigma_max = 3e5 Pa`, `P1 = 0.05`, `P2 = 6.6`, and `mu = 500 Pa`). Only for stretches in
 /// (0.6, 1.6).
 fn uniaxial_nominal_stress(lambda: f64, alpha: f64) -> f64 {

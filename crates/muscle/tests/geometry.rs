@@ -262,20 +262,11 @@ fn the_left_side_mirrors_the_right() {
 
 #[test]
 fn the_asset_carries_the_source_parameters() {
-    // Every muscle of the asset against its row of shared/data/osim_muscles.csv (OpenSim
+    // Every muscle of the asset against its row of data/osim_muscles.csv (OpenSim
     // model files): Fmax = 600 kPa x PCSA, optimal fibre and tendon slack lengths.
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/osim_muscles.csv");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        assert_ne!(
-            std::env::var("CI").as_deref(),
-            Ok("true"),
-            "{} is missing",
-            path.display()
-        );
-        eprintln!("skipped: {} not found", path.display());
-        return;
-    };
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/osim_muscles.csv");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{} is missing: {e}", path.display()));
     let asset: serde_json::Value =
         serde_json::from_str(muscle::geometry::STANDARD_ASSET).expect("asset parses");
     let rows: Vec<Vec<&str>> = text

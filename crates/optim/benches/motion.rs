@@ -14,7 +14,10 @@ use optim::motion::scene::MotionScene;
 use optim::motion::{TorqueDerivatives, default_sqp_options, solve_motion};
 use optim::sqp::SqpStatus;
 
-const LIFT: &str = include_str!("../../../assets/scenes/lift-9kg.json");
+const LIFT: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../assets/scenes/lift-9kg.json"
+));
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("motion");

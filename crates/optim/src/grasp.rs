@@ -30,7 +30,7 @@
 //! - optionally **DIP-PIP coupling** (equalities): `q_DIP = k q_PIP` per finger, `k = 2/3`
 //!   after Rijpkema & Girard, "Computer animation of knowledge-based human grasping",
 //!   SIGGRAPH 1991;
-//! - the joint ranges of the model (the hand's from `shared/data/hand_joint_rom.csv`).
+//! - the joint ranges of the model (the hand's from `data/hand_joint_rom.csv`).
 //!
 //! The problem is solved on [`Model::reduced`] (only the hand's DOF, or the arm's too), so a
 //! grasp has 25 to 32 variables; [`GraspSession`] keeps the problem and the SQP solver for

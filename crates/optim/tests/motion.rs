@@ -17,7 +17,10 @@ use skeleton::rnea::{PointLoad, rnea, static_torques};
 use skeleton::sample_models::{Lcg, planar_arm, upper_body_21};
 use skeleton::{Data, Joint, JointKind, Model, ModelBuilder, Preset};
 
-const LIFT: &str = include_str!("../../../assets/scenes/lift-9kg.json");
+const LIFT: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../assets/scenes/lift-9kg.json"
+));
 
 fn lift_scene() -> MotionScene {
     MotionScene::from_json(LIFT).expect("the shipped scene parses")

@@ -96,7 +96,7 @@ impl Preset {
     ///
     /// Percentiles of ANSUR II (2012 U.S. Army Anthropometric Survey, public working databases,
     /// n = 4082 men, 1986 women), computed unweighted from the raw records
-    /// (`shared/data/ansur2_summary_computed.csv`, rows `stature`, `weightkg`, `handlength`,
+    /// (`data/ansur2_summary_computed.csv`, rows `stature`, `weightkg`, `handlength`,
     /// `handbreadth`, columns p05/p50/p95). Each preset takes every measure at the same
     /// percentile.
     pub fn anthropometry(self) -> Anthropometry {

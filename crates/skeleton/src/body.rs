@@ -17,12 +17,12 @@
 //!
 //! Sources of the numbers:
 //! - Joint centre heights and breadths as fractions of stature: Drillis & Contini 1966 (as
-//!   reproduced in Winter 2009, Fig. 4.1; `shared/data/segment_lengths_drillis_contini1966.csv`).
+//!   reproduced in Winter 2009, Fig. 4.1; `data/segment_lengths_drillis_contini1966.csv`).
 //!   Spine levels between those landmarks are placed by this project.
 //! - Segment mass fractions, centres of mass and radii of gyration: de Leva 1996, Table 4
-//!   (`shared/data/bsip_deleva1996.csv`, "main" rows).
+//!   (`data/bsip_deleva1996.csv`, "main" rows).
 //! - Hand link lengths and joint positions from HL and HB: Buchholz, Armstrong & Goldstein 1992
-//!   (`shared/data/hand_segment_lengths_buchholz1992.csv`, `hand_joint_locations_buchholz1992.csv`).
+//!   (`data/hand_segment_lengths_buchholz1992.csv`, `hand_joint_locations_buchholz1992.csv`).
 //! - Joint ranges: per DOF, the row named in [`Model::range_sources`].
 
 use glam::{DMat3, DVec3};
@@ -54,7 +54,7 @@ const fn dl(mass_pct: f64, com_pct: f64, s: f64, t: f64, l: f64, length_frac: f6
     }
 }
 
-/// The de Leva 1996 table for one sex (`shared/data/bsip_deleva1996.csv`, rows `head`,
+/// The de Leva 1996 table for one sex (`data/bsip_deleva1996.csv`, rows `head`,
 /// `upper_trunk`, `middle_trunk`, `lower_trunk`, `upper_arm`, `forearm`, `hand`, `thigh`, `shank`,
 /// `foot`, "main" definitions).
 struct DeLevaTable {

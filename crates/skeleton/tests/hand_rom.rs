@@ -1,31 +1,21 @@
-//! The hand's joint ranges come from `shared/data/hand_joint_rom.csv` (Sancho-Bru / Peña-Pitarch
+//! The hand's joint ranges come from `data/hand_joint_rom.csv` (Sancho-Bru / Peña-Pitarch
 //! hand model limits): every hand DOF names its row in `Model::range_sources`
 //! (`hand_joint_rom.csv DIGIT JOINT DOF SOURCE ...`), and its range equals that row's
-//! `min_deg..max_deg`. A missing table fails the test when CI=true.
+//! `min_deg..max_deg`. A missing table fails the test.
 
 use skeleton::Preset;
 use skeleton::body::build_body;
 
-fn table() -> Option<String> {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/hand_joint_rom.csv");
-    match std::fs::read_to_string(&path) {
-        Ok(t) => Some(t),
-        Err(e) => {
-            assert!(
-                std::env::var("CI").as_deref() != Ok("true"),
-                "reference table {} missing in CI: {e}",
-                path.display()
-            );
-            eprintln!("skipping: {} not found ({e})", path.display());
-            None
-        }
-    }
+fn table() -> String {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/hand_joint_rom.csv");
+    std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("reference table {} missing: {e}", path.display()))
 }
 
 #[test]
 fn hand_ranges_equal_the_rows_of_hand_joint_rom_csv() {
-    let Some(text) = table() else { return };
+    let text = table();
     // (digit, joint, dof, source) -> (min, max) in degrees.
     let mut rows = std::collections::BTreeMap::new();
     for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {

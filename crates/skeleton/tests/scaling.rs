@@ -1,5 +1,5 @@
 //! Scaling with the anthropometric spec, and the reference tables the model's numbers come
-//! from (read from `../shared/data/`; a missing table fails the test when CI=true).
+//! from (read from the repository's `data/`; a missing table fails the test).
 
 use glam::DVec3;
 use skeleton::body::build_body;
@@ -73,22 +73,13 @@ fn segment_lengths_follow_stature_and_hand_links_follow_hl_hb() {
     assert!((idx - 0.245 * large.hand_length_m).abs() < 1e-12);
 }
 
-fn shared_table(name: &str) -> Option<String> {
+/// A reference table of the repository's `data/` folder (a missing file fails the test).
+fn data_table(name: &str) -> String {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data")
+        .join("../../data")
         .join(name);
-    match std::fs::read_to_string(&path) {
-        Ok(t) => Some(t),
-        Err(e) => {
-            assert!(
-                std::env::var("CI").as_deref() != Ok("true"),
-                "reference table {} missing in CI: {e}",
-                path.display()
-            );
-            eprintln!("skipping: {} not found ({e})", path.display());
-            None
-        }
-    }
+    std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("reference table {} missing: {e}", path.display()))
 }
 
 fn rows(text: &str) -> Vec<Vec<String>> {
@@ -100,9 +91,7 @@ fn rows(text: &str) -> Vec<Vec<String>> {
 
 #[test]
 fn presets_match_the_ansur_ii_table() {
-    let Some(text) = shared_table("ansur2_summary_computed.csv") else {
-        return;
-    };
+    let text = data_table("ansur2_summary_computed.csv");
     let table = rows(&text);
     let header = &table[0];
     let col = |n: &str| header.iter().position(|h| h == n).expect("column");
@@ -143,9 +132,7 @@ fn presets_match_the_ansur_ii_table() {
 
 #[test]
 fn segment_masses_match_the_de_leva_table() {
-    let Some(text) = shared_table("bsip_deleva1996.csv") else {
-        return;
-    };
+    let text = data_table("bsip_deleva1996.csv");
     let table = rows(&text);
     let pct = |seg: &str, sex: &str| -> f64 {
         table

@@ -1,6 +1,6 @@
 //! Surface picking and OBJ binding: building the BVH over the skinned avatar (what a click
 //! after a drag costs), one picking ray, and binding the MakeHuman base mesh to the skeleton
-//! (read from `../shared/data/mesh/`; skipped when the file is missing).
+//! (read from the repository's `data/mesh/`).
 //!
 //! Run with `cargo bench -p viewer --bench picking`.
 
@@ -16,9 +16,8 @@ use viewer::{Scene, World};
 
 fn bench_picking(c: &mut Criterion) {
     let mut world = World::from_scene(&Scene::default_scene()).expect("default scene");
-    let mesh =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/mesh/makehuman_base.obj");
-    let human = load_obj_human(&mesh).ok();
+    let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mesh/makehuman_base.obj");
+    let human = Some(load_obj_human(&mesh).expect("the MakeHuman mesh of data/mesh/"));
     let ray = Ray {
         origin: Vec3::new(2.0, 0.0, 1.3),
         direction: -Vec3::X,

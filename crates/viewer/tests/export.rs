@@ -611,28 +611,24 @@ fn bvh_hierarchy_reproduces_the_model_forward_kinematics() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The validator's folder (scripts/gltf-validator) and whether it is installed.
-fn validator() -> Option<(PathBuf, PathBuf)> {
+/// The validator's script and folder (scripts/gltf-validator); a validator that is not
+/// installed fails the test.
+fn validator() -> (PathBuf, PathBuf) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/gltf-validator");
     let installed = dir.join("node_modules/gltf-validator").is_dir();
     let node = Command::new("node").arg("--version").output().is_ok();
     if installed && node {
-        return Some((dir.join("validate-gltf.mjs"), dir));
+        return (dir.join("validate-gltf.mjs"), dir);
     }
-    let msg = "Khronos glTF-Validator not installed (run scripts/setup.sh: node and \
-               `npm ci` in scripts/gltf-validator)";
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("{msg}");
-    }
-    eprintln!("skipped: {msg}");
-    None
+    panic!(
+        "Khronos glTF-Validator not installed (run scripts/setup.sh: node and `npm ci` in \
+         scripts/gltf-validator)"
+    );
 }
 
 #[test]
 fn khronos_validator_finds_no_errors_and_no_warnings() {
-    let Some((script, _)) = validator() else {
-        return;
-    };
+    let (script, _) = validator();
     let m = human_p50m();
     let q = random_posture(&m, 5);
     let obs = obstacles();

@@ -1,6 +1,6 @@
 //! OBJ human meshes bound to the skeleton, surface picking, and OBJ props as obstacles
-//! (no GPU). The MakeHuman base mesh is read from `../shared/data/mesh/` (a missing file
-//! fails the test when CI=true).
+//! (no GPU). The MakeHuman base mesh is read from `data/mesh/` (a missing file
+//! fails the test).
 
 #![allow(clippy::unwrap_used)]
 
@@ -15,19 +15,10 @@ use viewer::obj_avatar::{bind_obj_human, is_obj_avatar, load_obj_human};
 use viewer::picking::{SurfacePicker, dominant_joint};
 use viewer::{Scene, World};
 
-fn makehuman() -> Option<PathBuf> {
-    let p =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/mesh/makehuman_base.obj");
-    if p.exists() {
-        return Some(p);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "reference mesh {} missing under CI",
-        p.display()
-    );
-    eprintln!("SKIPPED: {} is missing (set CI=true to fail)", p.display());
-    None
+fn makehuman() -> PathBuf {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mesh/makehuman_base.obj");
+    assert!(p.exists(), "reference mesh {} missing", p.display());
+    p
 }
 
 fn point(w: &World, name: &str) -> DVec3 {
@@ -38,7 +29,7 @@ fn point(w: &World, name: &str) -> DVec3 {
 
 #[test]
 fn makehuman_binds_with_normalised_weights_standing_on_the_floor_facing_x() {
-    let Some(path) = makehuman() else { return };
+    let path = makehuman();
     let human = load_obj_human(&path).unwrap();
     // mesh_info.toml: the body group references 13380 vertices; helpers are left out.
     assert_eq!(human.mesh.positions.len(), 13380);
@@ -84,7 +75,7 @@ fn makehuman_binds_with_normalised_weights_standing_on_the_floor_facing_x() {
 
 #[test]
 fn the_bound_hand_follows_the_hand_and_the_arm_bends_without_tearing() {
-    let Some(path) = makehuman() else { return };
+    let path = makehuman();
     let human = load_obj_human(&path).unwrap();
     let mut w = World::new(Preset::P50M).unwrap();
     w.set_obj_avatar(&human).unwrap();

@@ -178,7 +178,7 @@ pub struct MuscleEntry {
 
 /// Muscles with fusiform solids: optimal fibre lengths and maximum isometric forces of the
 /// OpenSim arm26 model (Holzbaur, Murray & Delp 2005, Ann Biomed Eng 33:829-840; values as
-/// recorded in the project's `shared/data/upper_limb_elbow_forearm_muscles.csv`).
+/// recorded in the project's `data/upper_limb_elbow_forearm_muscles.csv`).
 pub const MUSCLES: [MuscleEntry; 4] = [
     MuscleEntry {
         name: "biceps_long",

@@ -3,7 +3,7 @@
 //! the causes of nonuniform strains in the biceps brachii", J Biomech 38:657-665, in the form
 //! coded by FEBio's `FEMuscleMaterial` and with the default parameters of ArtiSynth's
 //! `BlemkerMuscle` (both as recorded in the project's reference file
-//! `shared/data/muscle_fe_blemker2005.toml`; the constants are copied here so that the
+//! `data/muscle_fe_blemker2005.toml`; the constants are copied here so that the
 //! application does not need that file at run time).
 //!
 //! Strain energy per unit reference volume, with `C~ = J^(-2/3) C` and the reference fibre

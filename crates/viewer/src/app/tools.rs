@@ -33,7 +33,7 @@ impl Default for Tools {
         Tools {
             picker: SurfacePicker::default(),
             selected: None,
-            avatar_path: "../shared/data/mesh/makehuman_base.obj".into(),
+            avatar_path: "data/mesh/makehuman_base.obj".into(),
             prop_path: "assets/props/car_seat.obj".into(),
             prop_position: [0.9, 0.0, 0.0],
             prop_yaw_deg: 180.0,

@@ -1,5 +1,5 @@
-//! Shared helpers of the GPU tests: find the adapter, say which one runs, and fail (never
-//! skip) under CI when there is none.
+//! Shared helpers of the GPU tests: find the adapter, say which one runs, and fail when there
+//! is none, unless `MANNEQUIN_SKIP_GPU=1` says to skip (the one documented opt-out).
 
 #![allow(dead_code)]
 
@@ -13,13 +13,14 @@ pub fn say(line: &str) {
     let _ = writeln!(std::io::stderr(), "{line}");
 }
 
-/// Whether the tests run under CI (`CI=true`), where a missing adapter is a failure.
-pub fn under_ci() -> bool {
-    std::env::var("CI").is_ok_and(|v| v.eq_ignore_ascii_case("true") || v == "1")
+/// Whether `MANNEQUIN_SKIP_GPU=1` asks GPU tests to skip when no adapter is found (without
+/// it a missing adapter is a failure).
+pub fn skip_gpu() -> bool {
+    std::env::var("MANNEQUIN_SKIP_GPU").is_ok_and(|v| v == "1")
 }
 
 /// A headless renderer, printing its adapter. `None` (the test then returns early, after
-/// saying so) only outside CI; under CI a missing adapter panics.
+/// saying so) only with `MANNEQUIN_SKIP_GPU=1`; otherwise a missing adapter panics.
 pub fn headless(test: &str) -> Option<HeadlessRenderer> {
     match HeadlessRenderer::new() {
         Ok(r) => {
@@ -30,13 +31,13 @@ pub fn headless(test: &str) -> Option<HeadlessRenderer> {
             ));
             Some(r)
         }
-        Err(e) if under_ci() => panic!(
-            "{test}: no wgpu adapter under CI=true: {e}; install mesa-vulkan-drivers libvulkan1 \
-             (scripts/setup.sh does)"
+        Err(e) if !skip_gpu() => panic!(
+            "{test}: no wgpu adapter: {e}; install mesa-vulkan-drivers libvulkan1 \
+             (scripts/setup.sh does), or set MANNEQUIN_SKIP_GPU=1 to skip the GPU tests"
         ),
         Err(e) => {
             say(&format!(
-                "{test}: SKIPPED, no wgpu adapter (set CI=true to make this fail): {e}"
+                "{test}: SKIPPED (MANNEQUIN_SKIP_GPU=1), no wgpu adapter: {e}"
             ));
             None
         }
@@ -51,8 +52,8 @@ pub fn is_skin(p: &image::Rgba<u8>) -> bool {
 
 /// The real app in an egui_kittest harness (1100x700 points) on the same wgpu render state
 /// as the app, paint callbacks included. `None` (the test then returns early) only where
-/// [`headless`] finds no adapter outside CI: the adapter is probed first so that a machine
-/// without one skips instead of panicking inside egui_kittest.
+/// [`headless`] finds no adapter and `MANNEQUIN_SKIP_GPU=1` is set: the adapter is probed
+/// first so that the skip happens before egui_kittest would panic.
 pub fn app_harness(
     test: &str,
     options: viewer::AppOptions,
