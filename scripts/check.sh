@@ -22,10 +22,10 @@ cargo fmt --all -- --check
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
-echo "== math crates depend on no GUI/GPU crate"
-if cargo tree -p skeleton -p optim -p muscle -p ergonomics -e normal --prefix none --locked \
+echo "== the math crates and the engine (stage) depend on no GUI/GPU crate"
+if cargo tree -p skeleton -p optim -p muscle -p ergonomics -p stage -e normal --prefix none --locked \
     | grep -E '^(wgpu|egui|eframe|winit|egui-wgpu|egui_kittest)[ -]'; then
-  echo "error: a math crate depends on a GUI or GPU crate" >&2
+  echo "error: a math crate or the engine depends on a GUI or GPU crate" >&2
   exit 1
 fi
 

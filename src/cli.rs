@@ -405,7 +405,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                 options = options.with_scene_file(path);
             }
             if let Some(path) = cli.avatar {
-                viewer::obj_avatar::load_obj_human(&path)?;
+                stage::obj_avatar::load_obj_human(&path)?;
                 options.avatar = Some(path);
             }
             for m in &options.messages {
@@ -423,12 +423,12 @@ fn dispatch(cli: Cli) -> Result<()> {
             avatar,
         }) => {
             let scene = match (scene, default_scene) {
-                (Some(path), false) => viewer::Scene::load(&path)?,
-                (None, true) => viewer::Scene::default_scene(),
+                (Some(path), false) => stage::Scene::load(&path)?,
+                (None, true) => stage::Scene::default_scene(),
                 _ => bail!("give a scene file or --default-scene"),
             };
             let out = match avatar {
-                Some(a) => viewer::obj_avatar::render_scene_png_with_avatar(
+                Some(a) => viewer::headless::render_scene_png_with_avatar(
                     &scene, &a, width, height, !unsolved,
                 )?,
                 None => viewer::headless::render_scene_png_posed(&scene, width, height, !unsolved)?,

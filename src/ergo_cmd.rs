@@ -227,7 +227,7 @@ fn read_scene_with_blocks(path: &Path) -> Result<(optim::scene::Scene, ErgoBlock
         lift: map.remove("lift"),
         ergonomics: map.remove("ergonomics"),
     };
-    let scene = viewer::Scene::from_json(&value.to_string(), path)
+    let scene = stage::Scene::from_json(&value.to_string(), path)
         .with_context(|| format!("in scene {}", path.display()))?
         .problem;
     Ok((scene, blocks))

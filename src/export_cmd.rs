@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use optim::motion::MotionSolution;
 use optim::motion::scene::MotionScene;
 use serde::Serialize;
-use viewer::export::{ExportInput, MotionClip, bvh, gltf};
+use stage::export::{ExportInput, MotionClip, bvh, gltf};
 
 use crate::solve_cmd::{SolveOutput, read_scene, solve};
 

@@ -10,7 +10,7 @@ use anyhow::Result;
 /// to disk, then renamed over `path`. On any failure the previous file at `path` (if any) is
 /// left untouched and the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    Ok(viewer::io::write_atomic(path, bytes)?)
+    Ok(stage::io::write_atomic(path, bytes)?)
 }
 
 /// Encodes an 8-bit RGB image (`width x height`, rows top to bottom) as PNG bytes in memory,

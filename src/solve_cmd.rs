@@ -61,9 +61,9 @@ pub struct BalanceOutput {
 pub fn read_scene(path: &Path) -> Result<Scene> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read scene {}", path.display()))?;
-    match viewer::Scene::from_json(&text, path) {
+    match stage::Scene::from_json(&text, path) {
         Ok(s) => Ok(s.problem),
-        Err(viewer::ViewerError::SceneParse { source, .. }) => Err(anyhow::anyhow!(
+        Err(stage::StageError::SceneParse { source, .. }) => Err(anyhow::anyhow!(
             "malformed scene: {source} (in scene {})",
             path.display()
         )),

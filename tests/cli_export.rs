@@ -82,7 +82,7 @@ fn export_writes_glb_gltf_and_bvh_of_the_solved_posture() {
     // The glTF files import back to exactly the posture `solve` predicts.
     let posture = solved["posture"].as_object().expect("posture");
     for path in [&glb, &gltf] {
-        let back = viewer::export::import_posture(path).expect("import");
+        let back = stage::export::import_posture(path).expect("import");
         assert_eq!(back.posture.len(), posture.len());
         for (name, value) in posture {
             assert_eq!(back.posture[name], value.as_f64().expect("angle"), "{name}");

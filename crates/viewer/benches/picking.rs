@@ -9,13 +9,13 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
-use viewer::camera::Ray;
-use viewer::obj_avatar::{bind_obj_human, load_obj_human};
+use stage::camera::Ray;
+use stage::obj_avatar::{bind_obj_human, load_obj_human};
+use stage::{Scene, Session};
 use viewer::picking::SurfacePicker;
-use viewer::{Scene, World};
 
 fn bench_picking(c: &mut Criterion) {
-    let mut world = World::from_scene(&Scene::default_scene()).expect("default scene");
+    let mut world = Session::from_scene(&Scene::default_scene()).expect("default scene");
     let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mesh/makehuman_base.obj");
     let human = Some(load_obj_human(&mesh).expect("the MakeHuman mesh of data/mesh/"));
     let ray = Ray {

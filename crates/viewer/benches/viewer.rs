@@ -7,14 +7,15 @@
 //! Run with `cargo bench -p viewer`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use stage::skinning::{skin_mesh, skinning_transforms};
+use stage::{Scene, Session};
 use std::hint::black_box;
+use viewer::HeadlessRenderer;
 use viewer::extract::{DisplayOptions, Highlight, extract, extract_into};
 use viewer::headless::default_camera;
-use viewer::skinning::{skin_mesh, skinning_transforms};
-use viewer::{HeadlessRenderer, Scene, World};
 
 fn bench_skinning(c: &mut Criterion) {
-    let world = World::from_scene(&Scene::default_scene()).expect("default scene");
+    let world = Session::from_scene(&Scene::default_scene()).expect("default scene");
     let mut transforms = Vec::new();
     let (mut positions, mut normals) = (Vec::new(), Vec::new());
     c.bench_function(
@@ -36,6 +37,7 @@ fn bench_skinning(c: &mut Criterion) {
             extract_into(
                 &mut scene,
                 &world,
+                &Default::default(),
                 &DisplayOptions::default(),
                 Highlight::default(),
             );
@@ -57,7 +59,7 @@ fn bench_offscreen(c: &mut Criterion) {
         renderer.adapter_description(),
         renderer.sample_count()
     );
-    let world = World::from_scene(&Scene::default_scene()).expect("default scene");
+    let world = Session::from_scene(&Scene::default_scene()).expect("default scene");
     let scene = extract(&world, &DisplayOptions::default(), Highlight::default());
     let camera = default_camera(&world, 1280.0 / 720.0);
     let mut group = c.benchmark_group("offscreen");
@@ -76,7 +78,7 @@ fn bench_offscreen(c: &mut Criterion) {
 /// A world whose right hand is being dragged around a circle in front of the body, one step
 /// per frame, as a user's drag would (the target moves 1 cm per frame).
 struct Drag {
-    world: World,
+    world: Session,
     hand: usize,
     center: glam::DVec3,
     step: usize,
@@ -84,7 +86,7 @@ struct Drag {
 
 impl Drag {
     fn new() -> Drag {
-        let mut world = World::from_scene(&Scene::default_scene()).expect("default scene");
+        let mut world = Session::from_scene(&Scene::default_scene()).expect("default scene");
         let hand = world.hot_point_index("r_palm").expect("right hand");
         world.set_pinned(hand, true);
         let center = world.hot_point_position(hand) + glam::DVec3::new(0.25, 0.0, 0.25);
@@ -120,6 +122,7 @@ fn bench_frame(c: &mut Criterion) {
             extract_into(
                 &mut scene,
                 &drag.world,
+                &Default::default(),
                 &DisplayOptions::default(),
                 Highlight::default(),
             );
@@ -136,6 +139,7 @@ fn bench_frame(c: &mut Criterion) {
                     extract_into(
                         &mut scene,
                         &drag.world,
+                        &Default::default(),
                         &DisplayOptions::default(),
                         Highlight::default(),
                     );

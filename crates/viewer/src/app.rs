@@ -13,16 +13,16 @@ use egui::{Color32, Pos2, Rect, RichText, Vec2};
 use glam::Vec3;
 use skeleton::Preset;
 
-use crate::camera::OrbitCamera;
 use crate::error::ViewerError;
 use crate::extract::{DisplayOptions, FrameScene, HandleId, HandleView, Highlight, extract_into};
 use crate::headless::{default_camera, describe_adapter};
-use crate::history::History;
 use crate::motion_panel::{MotionEvent, MotionPanel};
 use crate::overlay::{heat_color, legend_top};
 use crate::render::{Blitter, SceneRenderer, supported_sample_count};
-use crate::scene::{Scene, SolverKind};
-use crate::world::{EffectorPreset, PoseState, World};
+use stage::camera::OrbitCamera;
+use stage::history::History;
+use stage::scene::{Scene, SolverKind};
+use stage::session::{EffectorPreset, PoseState, Session};
 
 mod tools;
 
@@ -72,7 +72,7 @@ impl AppOptions {
     /// Opens the scene file at `path` instead of the default scene. A file that cannot be
     /// read or is invalid leaves the default scene and becomes a message in the side panel.
     pub fn with_scene_file(mut self, path: PathBuf) -> AppOptions {
-        match Scene::load(&path).and_then(|s| World::from_scene(&s).map(|_| s)) {
+        match Scene::load(&path).and_then(|s| Session::from_scene(&s).map(|_| s)) {
             Ok(s) => self.scene = s,
             Err(e) => self.messages.push(e.to_string()),
         }
@@ -216,7 +216,9 @@ type ScreenshotResult = Arc<Mutex<Option<Result<PathBuf, String>>>>;
 
 /// The app's state.
 pub struct MannequinApp {
-    world: World,
+    world: Session,
+    /// What the panels draw besides the session (stress, reach envelope, grasped object).
+    overlays: crate::extract::Overlays,
     camera: OrbitCamera,
     camera_fixed: bool,
     framed: bool,
@@ -278,11 +280,12 @@ impl MannequinApp {
     /// eframe's (or a test's) wgpu render state; with `None` the viewport shows a message
     /// instead of the 3D view.
     pub fn new(options: AppOptions, gpu: Option<String>) -> Result<MannequinApp, ViewerError> {
-        let world = World::from_scene(&options.scene)?;
+        let world = Session::from_scene(&options.scene)?;
         let camera = options.scene.camera.unwrap_or_default();
         let mut app = MannequinApp {
             camera_fixed: options.scene.camera.is_some(),
             world,
+            overlays: crate::extract::Overlays::default(),
             camera,
             framed: false,
             display: options.scene.display,
@@ -328,14 +331,19 @@ impl MannequinApp {
         Ok(app)
     }
 
-    /// The posed world.
-    pub fn world(&self) -> &World {
+    /// What the panels draw besides the session.
+    pub fn overlays(&self) -> &crate::extract::Overlays {
+        &self.overlays
+    }
+
+    /// The posing session.
+    pub fn world(&self) -> &Session {
         &self.world
     }
 
     /// The posed world (mutable, e.g. for tests); call [`MannequinApp::request_solve`] after
     /// changing targets or settings.
-    pub fn world_mut(&mut self) -> &mut World {
+    pub fn world_mut(&mut self) -> &mut Session {
         &mut self.world
     }
 
@@ -347,8 +355,8 @@ impl MannequinApp {
     /// Opens a scene: its body, posture, pinned targets, obstacles and props, its camera (or
     /// a view framing the avatar) and display layers. On error the current scene stays and
     /// the error is shown among the messages.
-    pub fn open_scene(&mut self, scene: &Scene) -> Result<(), ViewerError> {
-        let world = World::from_scene(scene)?;
+    pub fn open_scene(&mut self, scene: &Scene) -> Result<(), stage::StageError> {
+        let world = Session::from_scene(scene)?;
         self.world = world;
         self.history.clear();
         self.grasp_report = None;
@@ -377,7 +385,7 @@ impl MannequinApp {
     /// settings) to `path`, atomically; errors become messages.
     pub fn save_scene_file(&mut self, path: &std::path::Path) {
         let scene = self.world.to_scene(Some(self.camera), self.display);
-        match crate::io::write_atomic(path, scene.to_json().as_bytes()) {
+        match stage::io::write_atomic(path, scene.to_json().as_bytes()) {
             Ok(()) => self.notice = Some(format!("saved {}", path.display())),
             Err(e) => self.report(e),
         }
@@ -575,10 +583,10 @@ impl MannequinApp {
             dragged: self.drag.map(|d| d.handle),
         };
         let scene = Arc::make_mut(&mut self.frame_scene);
-        extract_into(scene, &self.world, &self.display, highlight);
+        extract_into(scene, &self.world, &self.overlays, &self.display, highlight);
     }
 
-    fn report(&mut self, e: ViewerError) {
+    fn report(&mut self, e: impl std::fmt::Display) {
         let msg = e.to_string();
         if self.messages.last() != Some(&msg) {
             self.messages.push(msg);
@@ -611,13 +619,13 @@ impl MannequinApp {
         let event = self.motion.poll();
         self.motion_frame(event);
         if let Some(o) = self.stress.poll() {
-            self.world.stress_overlay = Some(o);
+            self.overlays.stress = Some(o);
         }
         if self.stress.running() {
             ui.ctx().request_repaint();
         }
         if self.reach.poll(&self.world) {
-            self.world.reach_envelope = self.reach.drawn.clone();
+            self.overlays.reach = self.reach.drawn.clone();
         }
         self.poll_screenshot();
         self.keep_obj_avatar();
@@ -788,16 +796,16 @@ impl MannequinApp {
         egui::CollapsingHeader::new("Muscle stress (FEM)")
             .default_open(false)
             .show(ui, |ui| {
-                if self.stress.ui(ui, self.world.stress_overlay.as_ref()) {
+                if self.stress.ui(ui, self.overlays.stress.as_ref()) {
                     self.stress.start_overlay(&self.world);
                 }
-                if self.world.stress_overlay.is_some() {
+                if self.overlays.stress.is_some() {
                     ui.horizontal(|ui| {
                         if ui.button("Close-up").clicked() {
                             self.stress_close_up();
                         }
                         if ui.button("Hide stress").clicked() {
-                            self.world.stress_overlay = None;
+                            self.overlays.stress = None;
                         }
                     });
                 }
@@ -984,7 +992,7 @@ impl MannequinApp {
                 self.report(e);
             }
         });
-        // glTF beside the scene file: the path with the extension .glb (crate::export).
+        // glTF beside the scene file: the path with the extension .glb (stage::export).
         ui.horizontal(|ui| {
             let glb = PathBuf::from(self.scene_path.trim()).with_extension("glb");
             if ui
@@ -994,7 +1002,7 @@ impl MannequinApp {
                 )
                 .clicked()
             {
-                self.notice = Some(match crate::export::export_world(&self.world, &glb) {
+                self.notice = Some(match stage::export::export_world(&self.world, &glb) {
                     Ok(_) => format!("exported {}", glb.display()),
                     Err(e) => format!("export failed: {e}"),
                 });
@@ -1005,7 +1013,7 @@ impl MannequinApp {
                 .clicked()
             {
                 let before = self.world.snapshot();
-                let imported = crate::export::import_into_world(&mut self.world, &glb);
+                let imported = stage::export::import_into_world(&mut self.world, &glb);
                 if imported.is_ok() {
                     self.history.record(before);
                     self.needs_solve = false;
@@ -1288,7 +1296,13 @@ impl MannequinApp {
             ..self.display
         };
         let scene = Arc::make_mut(&mut self.eye_scene);
-        extract_into(scene, &self.world, &display, Highlight::default());
+        extract_into(
+            scene,
+            &self.world,
+            &self.overlays,
+            &display,
+            Highlight::default(),
+        );
         let ppp = ui.ctx().pixels_per_point();
         let size_px = [
             (rect.width() * ppp).round().max(1.0) as u32,
@@ -1424,7 +1438,7 @@ impl MannequinApp {
         match result {
             Ok((report, object)) => {
                 self.history.record(before);
-                self.world.grasp_object = Some(object);
+                self.overlays.grasp_object = Some(object);
                 self.grasp_report = Some(report);
                 self.needs_solve = false;
             }
@@ -1443,7 +1457,7 @@ impl MannequinApp {
 
     /// Frames the muscle solid of the stress overlay, if any.
     pub fn stress_close_up(&mut self) {
-        let Some(o) = &self.world.stress_overlay else {
+        let Some(o) = &self.overlays.stress else {
             return;
         };
         let c = o.center();
@@ -1571,8 +1585,8 @@ impl MannequinApp {
             }
         }
         let shown = self.reach.show && self.reach.drawn.is_some();
-        if shown != self.world.reach_envelope.is_some() {
-            self.world.reach_envelope = if shown {
+        if shown != self.overlays.reach.is_some() {
+            self.overlays.reach = if shown {
                 self.reach.drawn.clone()
             } else {
                 None
@@ -2163,7 +2177,7 @@ impl MannequinApp {
             let slot = usize::from(self.display.torques);
             self.legend(&painter, rect, 1.0, "muscle activation", slot);
         }
-        if let Some(o) = &self.world.stress_overlay {
+        if let Some(o) = &self.overlays.stress {
             let slot = usize::from(self.display.torques)
                 + usize::from(self.display.muscles && self.world.muscles.is_some());
             let top = o.p95_von_mises_pa / 1e3;
@@ -2280,7 +2294,7 @@ fn save_color_image(image: &egui::ColorImage, path: &std::path::Path) -> Result<
     let img = image::RgbaImage::from_raw(w as u32, h as u32, bytes)
         .ok_or_else(|| ViewerError::Image("screenshot has the wrong size".into()))?;
     let png = crate::headless::encode_png(&img)?;
-    crate::io::write_atomic(path, &png)
+    Ok(stage::io::write_atomic(path, &png)?)
 }
 
 impl eframe::App for MannequinApp {

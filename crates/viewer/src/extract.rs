@@ -1,4 +1,4 @@
-//! Scene extraction: the posed [`World`] turned into plain lists of triangles, lines, colours
+//! Scene extraction: the posed [`Session`] turned into plain lists of triangles, lines, colours
 //! and handles that the renderer draws (MuJoCo's split of `mjv` scene from `mjr` rendering).
 //! Pure: no GPU, no window; unit-tested on its own.
 
@@ -6,7 +6,7 @@ use bytemuck::{Pod, Zeroable};
 use glam::{Mat3, Vec3};
 use optim::geometry::Obstacle;
 
-use crate::world::{World, bounding_sphere};
+use stage::session::{Session, bounding_sphere};
 
 /// A lit triangle vertex: position (world, m), unit normal, sRGB colour with alpha.
 #[repr(C)]
@@ -189,48 +189,7 @@ impl TriangleBatch {
     }
 }
 
-/// Which layers to draw (in a scene file: `"display": {"skeleton": true, ...}`, each field
-/// optional).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DisplayOptions {
-    /// The skinned avatar surface.
-    pub surface: bool,
-    /// Skeleton lines between joint centres (drawn over everything).
-    pub skeleton: bool,
-    /// The model's collision spheres (translucent, over everything).
-    pub spheres: bool,
-    /// Hot point handles and their targets.
-    pub handles: bool,
-    /// The ground grid.
-    pub grid: bool,
-    /// Shadows of the directional light.
-    pub shadows: bool,
-    /// The joint-torque overlay: the surface and markers at the joints coloured by the static
-    /// joint torque ([`crate::overlay`]).
-    pub torques: bool,
-    /// Top of the torque colour scale (N m); 0: the largest joint torque of the posture.
-    pub torque_scale_nm: u32,
-    /// The muscle-activation overlay: each muscle's path as a line coloured by its
-    /// activation ([`crate::muscle_overlay`]).
-    pub muscles: bool,
-}
-
-impl Default for DisplayOptions {
-    fn default() -> Self {
-        DisplayOptions {
-            surface: true,
-            skeleton: false,
-            spheres: false,
-            handles: true,
-            grid: true,
-            shadows: true,
-            torques: false,
-            torque_scale_nm: 0,
-            muscles: false,
-        }
-    }
-}
+pub use stage::scene::DisplayOptions;
 
 /// How a handle is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -248,7 +207,7 @@ pub enum HandleState {
 /// What a handle moves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum HandleId {
-    /// The target of hot point `i` ([`World::hot_points`]).
+    /// The target of hot point `i` ([`Session::hot_points`]).
     HotPoint(usize),
     /// The look-at target of the vision objective.
     LookAt,
@@ -371,7 +330,7 @@ const GRID_STEP_M: f32 = 0.25;
 
 /// The torque colour of a skinned vertex: its influences' joint colours blended by weight
 /// (a joint's colour runs over the segments it moves, blending across the joint).
-fn torque_vertex_color(world: &World, skin: crate::avatar::SkinWeights, top_nm: f64) -> [u8; 4] {
+fn torque_vertex_color(world: &Session, skin: stage::avatar::SkinWeights, top_nm: f64) -> [u8; 4] {
     let mut c = [0.0f32; 3];
     for (&j, &w) in skin.joints.iter().zip(&skin.weights) {
         if w <= 0.0 {
@@ -399,16 +358,29 @@ fn torque_vertex_color(world: &World, skin: crate::avatar::SkinWeights, top_nm: 
 }
 
 /// Builds a new frame scene for `world`.
-pub fn extract(world: &World, display: &DisplayOptions, highlight: Highlight) -> FrameScene {
+pub fn extract(world: &Session, display: &DisplayOptions, highlight: Highlight) -> FrameScene {
     let mut out = FrameScene::default();
-    extract_into(&mut out, world, display, highlight);
+    extract_into(&mut out, world, &Overlays::default(), display, highlight);
     out
 }
 
-/// Fills `out` for `world`, reusing its allocations.
+/// What the app's panels draw besides the session: the stress overlay of a muscle solid, a
+/// reach envelope and the object of the last grasp.
+#[derive(Debug, Clone, Default)]
+pub struct Overlays {
+    /// The FEM stress of a muscle solid on the body (drawn while set).
+    pub stress: Option<crate::stress_panel::StressOverlay>,
+    /// A reach envelope to draw (translucent), if one was computed and is shown.
+    pub reach: Option<crate::reach_panel::DrawnEnvelope>,
+    /// The object of the last grasp (drawn, not an obstacle of the posture solver).
+    pub grasp_object: Option<Obstacle>,
+}
+
+/// Fills `out` for `world` and the panels' `overlays`, reusing its allocations.
 pub fn extract_into(
     out: &mut FrameScene,
-    world: &World,
+    world: &Session,
+    overlays: &Overlays,
     display: &DisplayOptions,
     highlight: Highlight,
 ) {
@@ -455,7 +427,7 @@ pub fn extract_into(
         caster_points.push(lo);
         caster_points.push(hi);
     }
-    if let Some(o) = &world.grasp_object {
+    if let Some(o) = &overlays.grasp_object {
         let (lo, hi) = out.opaque.push_obstacle(o, GRASP_OBJECT_COLOR);
         caster_points.push(lo);
         caster_points.push(hi);
@@ -543,7 +515,7 @@ pub fn extract_into(
         }
     }
 
-    if let Some(env) = &world.reach_envelope {
+    if let Some(env) = &overlays.reach {
         // The reach envelope: a translucent surface drawn over everything.
         let color = [120, 200, 255, 60];
         let base = out.xray.vertices.len() as u32;
@@ -581,7 +553,7 @@ pub fn extract_into(
         }
     }
 
-    if let Some(o) = &world.stress_overlay {
+    if let Some(o) = &overlays.stress {
         // The muscle solid's surface samples, coloured by von Mises stress.
         let top = o.p95_von_mises_pa.max(1.0);
         for s in &o.samples {
@@ -689,10 +661,10 @@ pub fn extract_into(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Scene;
+    use stage::scene::Scene;
 
-    fn world() -> World {
-        World::from_scene(&Scene::default_scene()).unwrap()
+    fn world() -> Session {
+        Session::from_scene(&Scene::default_scene()).unwrap()
     }
 
     #[test]
@@ -774,7 +746,7 @@ mod tests {
             std::path::Path::new("."),
         )
         .expect("scene");
-        let mut w = World::from_scene(&scene).expect("world");
+        let mut w = Session::from_scene(&scene).expect("world");
         for side in ["r", "l"] {
             let i = w
                 .model
@@ -874,7 +846,7 @@ mod tests {
         let mut s = Scene::default_scene();
         s.props.clear();
         let bare = extract(
-            &World::from_scene(&s).unwrap(),
+            &Session::from_scene(&s).unwrap(),
             &DisplayOptions::default(),
             Highlight::default(),
         );
@@ -894,7 +866,7 @@ mod tests {
                 radius: 0.05,
             },
         ];
-        let w = World::from_scene(&s).unwrap();
+        let w = Session::from_scene(&s).unwrap();
         let f = extract(&w, &DisplayOptions::default(), Highlight::default());
         assert!(f.shadow_caster_indices > bare.shadow_caster_indices + 3 * 36);
         assert!(f.caster_bounds.1 > bare.caster_bounds.1);
@@ -916,7 +888,7 @@ mod tests {
         let d = DisplayOptions::default();
         let a = extract(&w, &d, Highlight::default());
         let mut b = a.clone();
-        extract_into(&mut b, &w, &d, Highlight::default());
+        extract_into(&mut b, &w, &Overlays::default(), &d, Highlight::default());
         assert_eq!(a, b);
     }
 

@@ -6,8 +6,8 @@
 use glam::Vec3;
 use optim::measures::Gaze;
 
-use crate::camera::OrbitCamera;
-use crate::world::World;
+use stage::Session;
+use stage::camera::OrbitCamera;
 
 /// Vertical field of view of the eye view (degrees): wide enough for the A = 0.5 contour
 /// (47 degrees off the line of sight) to fit the window's height.
@@ -74,7 +74,7 @@ pub fn contour_label_corner(
 
 /// The camera of the eye view: at the avatar's eyes (a little in front), looking along the
 /// line of sight, world +Z up. `None` for a model without eyes.
-pub fn eye_camera(world: &World) -> Option<OrbitCamera> {
+pub fn eye_camera(world: &Session) -> Option<OrbitCamera> {
     let gaze = Gaze::of_body(&world.model)?;
     let head = world.data.world_from_joint.get(gaze.head_joint)?;
     let eye = head.transform_point3(gaze.eye_in_head).as_vec3();
@@ -111,7 +111,7 @@ pub fn angle_off_axis(camera: &OrbitCamera, point: Vec3) -> Option<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Scene;
+    use stage::scene::Scene;
 
     #[test]
     fn acuity_and_its_inverse_agree() {
@@ -191,7 +191,7 @@ mod tests {
 
     #[test]
     fn the_camera_sits_at_the_eyes_and_looks_where_the_head_faces() {
-        let w = World::from_scene(&Scene::default_scene()).expect("world");
+        let w = Session::from_scene(&Scene::default_scene()).expect("world");
         let c = eye_camera(&w).expect("camera");
         let eyes = w.eyes_position().expect("eyes").as_vec3();
         assert!((c.eye() - eyes).length() < EYE_FORWARD_M + 1e-4);

@@ -10,7 +10,7 @@ use optim::grasp::{
     Side, open_hand, solve_grasp,
 };
 
-use crate::world::World;
+use stage::Session;
 
 /// The shape the app draws for a grasped object (world frame): a cylinder as a capsule of the
 /// same radius and length, the others as they are.
@@ -50,7 +50,7 @@ pub fn drawn_object(object: &GraspObject) -> Obstacle {
 /// The study's grasp spec with its object in the world, placed for the world's current posture
 /// (a palm-frame object sits in the palm as the hand is now). An OBJ object is not supported in
 /// the app (`mannequin grasp` loads it).
-pub fn study_in_world(world: &World, study: &GraspStudy) -> Result<GraspSpec, String> {
+pub fn study_in_world(world: &Session, study: &GraspStudy) -> Result<GraspSpec, String> {
     let mut spec = study.spec(None).map_err(|e| format!("grasp study: {e}"))?;
     if spec.frame == ObjectFrame::Palm {
         let palm = PalmFrame::at(&world.model, spec.side, &world.q)
@@ -103,7 +103,7 @@ pub fn obstacle_spec(o: &Obstacle, side: Side) -> GraspSpec {
 
 /// Grasps the study's object with the world's hand ([`grasp_spec`]).
 pub fn grasp_world(
-    world: &mut World,
+    world: &mut Session,
     study: &GraspStudy,
 ) -> Result<(GraspReport, Obstacle), String> {
     let spec = study_in_world(world, study)?;
@@ -114,7 +114,10 @@ pub fn grasp_world(
 /// solves the grasp from the current arm posture and puts the result on the world (the
 /// hand's DOF stay frozen at their new values). Returns the report and the object's drawn
 /// shape; the world is unchanged on error.
-pub fn grasp_spec(world: &mut World, spec: &GraspSpec) -> Result<(GraspReport, Obstacle), String> {
+pub fn grasp_spec(
+    world: &mut Session,
+    spec: &GraspSpec,
+) -> Result<(GraspReport, Obstacle), String> {
     let q0 = open_hand(&world.model, spec.side, &world.q).map_err(|e| format!("grasp: {e}"))?;
     let report = solve_grasp(&world.model, spec, &q0).map_err(|e| format!("grasp: {e}"))?;
     if report.q.len() != world.q.len() || report.q.iter().any(|v| !v.is_finite()) {
@@ -130,7 +133,7 @@ pub fn grasp_spec(world: &mut World, spec: &GraspSpec) -> Result<(GraspReport, O
 
 /// The objects the app offers to grasp: the study's (when the scene has one), then every
 /// obstacle and prop of the scene, with labels.
-pub fn graspable(world: &World) -> Vec<(String, Option<Obstacle>)> {
+pub fn graspable(world: &Session) -> Vec<(String, Option<Obstacle>)> {
     let mut v = Vec::new();
     if world.grasp_study().is_some() {
         v.push(("study object".to_owned(), None));
@@ -153,11 +156,11 @@ pub fn graspable(world: &World) -> Vec<(String, Option<Obstacle>)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Scene;
+    use stage::scene::Scene;
 
     #[test]
     fn a_selected_ball_is_grasped_where_the_hand_holds_it() {
-        let mut w = World::from_scene(&Scene::default_scene()).expect("world");
+        let mut w = Session::from_scene(&Scene::default_scene()).expect("world");
         // A 6 cm ball in the palm of the hand as it hangs.
         let frame = PalmFrame::at(&w.model, Side::Right, &w.q).expect("palm frame");
         let center = frame.origin + frame.palmar * 0.03;
@@ -185,7 +188,7 @@ mod tests {
             .join("../../assets/scenes/joystick.json");
         let scene = Scene::load(&path).expect("joystick scene");
         let study = scene.problem.grasp.clone().expect("grasp study");
-        let mut w = World::from_scene(&scene).expect("world");
+        let mut w = Session::from_scene(&scene).expect("world");
         w.solve_fully(40).expect("arm posture");
         let before = w.q.clone();
         let (report, object) = grasp_world(&mut w, &study).expect("grasp");

@@ -3,12 +3,12 @@
 
 use image::RgbaImage;
 
-use crate::camera::OrbitCamera;
 use crate::error::ViewerError;
 use crate::extract::{FrameScene, Highlight, extract};
 use crate::render::{COLOR_FORMAT, SceneRenderer, supported_sample_count};
-use crate::scene::Scene;
-use crate::world::{SolveSummary, World};
+use stage::camera::OrbitCamera;
+use stage::scene::Scene;
+use stage::session::{Session, SolveSummary};
 
 /// Largest image side the headless renderer accepts (pixels).
 pub const MAX_IMAGE_SIDE: u32 = 8192;
@@ -190,7 +190,7 @@ impl HeadlessRenderer {
         solve: bool,
     ) -> Result<(RgbaImage, Option<SolveSummary>), ViewerError> {
         check_size(width, height)?;
-        let mut world = World::from_scene(scene)?;
+        let mut world = Session::from_scene(scene)?;
         let summary = if solve {
             world.solve_fully(SOLVE_ROUNDS)?
         } else {
@@ -206,7 +206,7 @@ impl HeadlessRenderer {
 const SOLVE_ROUNDS: usize = 40;
 
 /// The camera a scene asks for, or the default view direction framing the avatar.
-pub fn scene_camera(scene: &Scene, world: &World, aspect: f32) -> OrbitCamera {
+pub fn scene_camera(scene: &Scene, world: &Session, aspect: f32) -> OrbitCamera {
     match scene.camera {
         Some(c) => c,
         None => default_camera(world, aspect),
@@ -214,7 +214,7 @@ pub fn scene_camera(scene: &Scene, world: &World, aspect: f32) -> OrbitCamera {
 }
 
 /// The default view direction (front right, slightly from above) framing the avatar.
-pub fn default_camera(world: &World, aspect: f32) -> OrbitCamera {
+pub fn default_camera(world: &Session, aspect: f32) -> OrbitCamera {
     let mut c = OrbitCamera::default();
     let (center, radius) = world.avatar_bounds();
     c.frame(center, radius, aspect);
@@ -289,6 +289,32 @@ pub fn render_scene_png_posed(
     scene.validate()?;
     let mut r = HeadlessRenderer::new()?;
     let (image, solve) = r.render_scene_posed(scene, width, height, solve)?;
+    Ok(RenderedPng {
+        png: encode_png(&image)?,
+        adapter: r.adapter_description(),
+        solve,
+    })
+}
+
+/// Renders a scene offscreen with an OBJ human mesh as the avatar (what
+/// `mannequin render SCENE --avatar FILE.obj` does), its posture solved first when `solve` is
+/// set (as [`render_scene_png_posed`]).
+pub fn render_scene_png_with_avatar(
+    scene: &Scene,
+    avatar: &std::path::Path,
+    width: u32,
+    height: u32,
+    solve: bool,
+) -> Result<RenderedPng, ViewerError> {
+    scene.validate()?;
+    let human = stage::obj_avatar::load_obj_human(avatar)?;
+    let mut world = Session::from_scene(scene)?;
+    world.set_obj_avatar(&human)?;
+    let solve = if solve { world.solve_fully(40)? } else { None };
+    let mut r = HeadlessRenderer::new()?;
+    let frame = extract(&world, &scene.display, Highlight::default());
+    let camera = scene_camera(scene, &world, width as f32 / height.max(1) as f32);
+    let image = r.render(&frame, &camera, width, height)?;
     Ok(RenderedPng {
         png: encode_png(&image)?,
         adapter: r.adapter_description(),

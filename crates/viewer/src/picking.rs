@@ -5,7 +5,7 @@
 //! lazily: [`SurfacePicker::pick`] rebuilds it only when the posture or the surface changed
 //! since the last build (after a drag, not every frame). A hit carries the triangle and
 //! its barycentric coordinates; [`dominant_joint`] blends the three corners' skin weights
-//! there and takes the joint with the largest weight. [`World::add_surface_hot_point`]
+//! there and takes the joint with the largest weight. [`add_surface_hot_point`]
 //! attaches a new hot point to that joint's segment, with the hit's offset in the segment's
 //! frame (a scene's `{"segment": ..., "offset": [...]}` point, which the posture problem
 //! targets like any body point).
@@ -18,12 +18,10 @@ use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::ray::{Ray as BvhRay, RayHit};
 use obvhs::triangle::Triangle;
-use optim::posture::PointRef;
-use optim::scene::PointSpec;
 
-use crate::avatar::{AvatarMesh, MAX_INFLUENCES};
-use crate::camera::Ray;
-use crate::world::{HotPoint, World};
+use stage::avatar::{AvatarMesh, MAX_INFLUENCES};
+use stage::camera::Ray;
+use stage::session::Session;
 
 /// A ray's hit on the surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,7 +115,7 @@ impl SurfacePicker {
 
     /// Casts a ray on the world's skinned avatar, first rebuilding the BVH when the posture
     /// or the avatar changed since it was built.
-    pub fn pick(&mut self, world: &World, ray: &Ray) -> Option<SurfaceHit> {
+    pub fn pick(&mut self, world: &Session, ray: &Ray) -> Option<SurfaceHit> {
         // The sum of the skinned positions catches a new body at the same posture.
         let sum = world
             .skinned_positions
@@ -179,50 +177,11 @@ pub fn dominant_joint(mesh: &AvatarMesh, hit: &SurfaceHit) -> Option<usize> {
         .map(|e| e.0 as usize)
 }
 
-impl World {
-    /// Adds a free hot point at a surface hit: attached to the segment of the joint with
-    /// the largest skin weight there, at the hit's offset in that segment's frame. Returns
-    /// its index, or `None` when the hit's triangle or joint is not on the avatar.
-    pub fn add_surface_hot_point(&mut self, hit: &SurfaceHit) -> Option<usize> {
-        let joint = dominant_joint(&self.avatar, hit)?;
-        let m = &*self.model;
-        let segment = m.segments.iter().find(|s| s.joint == joint)?;
-        let world_from_joint = self.data.world_from_joint.get(joint)?;
-        let p = hit.position.as_dvec3();
-        let offset = world_from_joint.inverse().transform_point3(p);
-        let at = PointRef {
-            joint,
-            point_in_joint: offset,
-        };
-        let name = format!(
-            "{}+[{:.3}, {:.3}, {:.3}]",
-            segment.name, offset.x, offset.y, offset.z
-        );
-        let label = format!("{} (picked)", segment.name.replace('_', " "));
-        self.hot_points.push(HotPoint {
-            at,
-            spec: PointSpec {
-                point: None,
-                segment: Some(segment.name.clone()),
-                offset: Some(offset),
-            },
-            name,
-            label,
-            pinned: false,
-            target: p,
-            floor: None,
-            clearance_m: crate::world::clearance(m, &at),
-        });
-        Some(self.hot_points.len() - 1)
-    }
-
-    /// Removes hot point `i` (its target constraint goes with it). Returns whether it
-    /// existed.
-    pub fn remove_hot_point(&mut self, i: usize) -> bool {
-        if i >= self.hot_points.len() {
-            return false;
-        }
-        self.hot_points.remove(i);
-        true
-    }
+/// Adds a free hot point at a surface hit of the session's avatar: attached to the segment of
+/// the joint with the largest skin weight there, at the hit's offset in that segment's frame
+/// ([`Session::add_hot_point_on_joint`]). Returns its index, or `None` when the hit's
+/// triangle or joint is not on the avatar.
+pub fn add_surface_hot_point(session: &mut Session, hit: &SurfaceHit) -> Option<usize> {
+    let joint = dominant_joint(&session.avatar, hit)?;
+    session.add_hot_point_on_joint(joint, hit.position.as_dvec3())
 }

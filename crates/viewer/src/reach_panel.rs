@@ -3,7 +3,7 @@
 //! posture solver), computed on a worker thread, drawn as a translucent surface on the
 //! avatar and exported as OBJ or glTF.
 //!
-//! The envelope honours the obstacles the app's IK avoids ([`World::solver_obstacles`]: the
+//! The envelope honours the obstacles the app's IK avoids ([`Session::solver_obstacles`]: the
 //! scene's obstacles and, with environment collision on, the props) and the floor (`z = 0`).
 //! They are moved into the frame of the envelope's starting posture by the offset of the
 //! stance's support ([`stance_anchor`]: the pelvis seated, the heels standing) from the
@@ -23,7 +23,7 @@ use ergonomics::reach::{
 use glam::{DVec3, Vec3};
 use optim::geometry::{Obstacle, TriMesh};
 
-use crate::world::World;
+use stage::Session;
 
 /// A computed envelope and where the app draws it.
 #[derive(Debug, Clone)]
@@ -38,7 +38,7 @@ pub struct DrawnEnvelope {
 impl DrawnEnvelope {
     /// The envelope placed on the avatar of `world`: moved by the offset of the stance's
     /// support in `world` from the envelope's starting posture.
-    pub fn about(envelope: ReachEnvelope, world: &World) -> DrawnEnvelope {
+    pub fn about(envelope: ReachEnvelope, world: &Session) -> DrawnEnvelope {
         let shift = avatar_anchor(world, envelope.stance)
             .map_or(DVec3::ZERO, |a| a - DVec3::from(envelope.anchor_m));
         let vertices = envelope
@@ -78,7 +78,7 @@ fn with_scene(
 }
 
 /// The stance's support on the avatar of `world` now ([`stance_anchor`]).
-pub fn avatar_anchor(world: &World, stance: Stance) -> Option<DVec3> {
+pub fn avatar_anchor(world: &Session, stance: Stance) -> Option<DVec3> {
     stance_anchor(&world.model, &world.data, stance).ok()
 }
 
@@ -106,7 +106,7 @@ impl ReachPanel {
 
     /// Starts computing the envelope of `world`'s body on a worker thread, with its obstacles
     /// and floor unless [`ReachPanel::ignore_obstacles`].
-    pub fn start(&mut self, world: &World) {
+    pub fn start(&mut self, world: &Session) {
         let (tx, rx) = mpsc::channel();
         let options = self.options.clone();
         let model = Arc::clone(&world.model);
@@ -136,7 +136,7 @@ impl ReachPanel {
     }
 
     /// Takes a finished envelope, drawn about `world`'s shoulder. Returns whether one arrived.
-    pub fn poll(&mut self, world: &World) -> bool {
+    pub fn poll(&mut self, world: &Session) -> bool {
         let Some((rx, _)) = &self.job else {
             return false;
         };
@@ -166,12 +166,12 @@ impl ReachPanel {
         let d = self.drawn.as_ref().ok_or("no envelope computed yet")?;
         let mut env = d.envelope.clone();
         env.vertices_m = d.vertices.iter().map(|v| v.as_dvec3().to_array()).collect();
-        crate::io::write_atomic(path, env.to_obj().as_bytes()).map_err(|e| e.to_string())
+        stage::io::write_atomic(path, env.to_obj().as_bytes()).map_err(|e| e.to_string())
     }
 
     /// Writes the avatar with the envelope beside it as glTF (`.glb` or `.gltf`): the
     /// envelope is a mesh of its own with its hand, stance, radii and method in `extras`.
-    pub fn export_gltf(&self, world: &World, path: &Path) -> Result<(), String> {
+    pub fn export_gltf(&self, world: &Session, path: &Path) -> Result<(), String> {
         let d = self.drawn.as_ref().ok_or("no envelope computed yet")?;
         let mesh = d.mesh().ok_or("the envelope is not a valid mesh")?;
         let obstacles = [Obstacle::Mesh(mesh)];
@@ -187,7 +187,7 @@ impl ReachPanel {
             },
             "measures": world.measures,
         });
-        let input = crate::export::ExportInput {
+        let input = stage::export::ExportInput {
             model: &world.model,
             q: &world.q,
             obstacles: &obstacles,
@@ -195,7 +195,7 @@ impl ReachPanel {
             motion: None,
             name: "mannequin reach envelope",
         };
-        crate::export::export_to_path(&input, path)
+        stage::export::export_to_path(&input, path)
             .map(|_| ())
             .map_err(|e| e.to_string())
     }
@@ -203,7 +203,7 @@ impl ReachPanel {
     /// The panel's widgets; `world` is what a new computation uses (its body, obstacles and
     /// the avatar's shoulder). Returns a request to export (`true` for glTF) when a button
     /// asks for one.
-    pub fn ui(&mut self, ui: &mut egui::Ui, world: &World) -> Option<bool> {
+    pub fn ui(&mut self, ui: &mut egui::Ui, world: &Session) -> Option<bool> {
         let mut export = None;
         ui.horizontal(|ui| {
             egui::ComboBox::from_label("hand")
@@ -288,11 +288,11 @@ use eframe::egui;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Scene;
+    use stage::scene::Scene;
 
     #[test]
     fn an_envelope_is_drawn_on_the_avatar_by_its_support_and_exports() {
-        let w = World::from_scene(&Scene::default_scene()).expect("world");
+        let w = Session::from_scene(&Scene::default_scene()).expect("world");
         // A coarse envelope keeps the debug test short.
         let mut panel = ReachPanel {
             options: ReachOptions {

@@ -15,7 +15,7 @@ use muscle::fem::fusiform::{FusiformSpec, MUSCLES, MuscleEntry, build_fusiform};
 use muscle::fem::output::sample_stress;
 use muscle::fem::{FemOptions, FemWorkspace, MuscleMaterial, SolveStatus, solve};
 
-use crate::world::World;
+use stage::Session;
 
 /// The muscle-set line each catalogue muscle's solid follows on the body (right side).
 fn path_muscle(name: &str) -> &'static str {
@@ -220,7 +220,7 @@ impl StressPanel {
     }
 
     /// Starts the stress overlay of the muscle along its path on `world`'s body.
-    pub fn start_overlay(&mut self, world: &World) {
+    pub fn start_overlay(&mut self, world: &Session) {
         let (entry, activation) = (self.entry(), self.activation);
         let Some((origin, insertion)) = path_ends(world, path_muscle(self.muscle)) else {
             self.error = Some(format!("no {} path on this body", path_muscle(self.muscle)));
@@ -366,7 +366,7 @@ impl StressPanel {
 }
 
 /// World positions of the first and last path points of the named muscle line.
-pub fn path_ends(world: &World, line: &str) -> Option<(DVec3, DVec3)> {
+pub fn path_ends(world: &Session, line: &str) -> Option<(DVec3, DVec3)> {
     let set = muscle::MuscleSet::standard(&world.model).ok()?;
     let i = set.index(line)?;
     let path = set.path(i);
@@ -383,11 +383,11 @@ pub fn path_ends(world: &World, line: &str) -> Option<(DVec3, DVec3)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Scene;
+    use stage::scene::Scene;
 
     #[test]
     fn the_biceps_solid_lies_on_the_arm_and_an_active_muscle_is_stressed() {
-        let w = World::from_scene(&Scene::default_scene()).expect("world");
+        let w = Session::from_scene(&Scene::default_scene()).expect("world");
         let (o, i) = path_ends(&w, "r_BIClong").expect("biceps path");
         let entry = MuscleEntry::by_name("biceps_long").expect("entry");
         let passive = solve_overlay(&entry, o, i, 0.0).expect("passive");

@@ -10,10 +10,10 @@ use glam::{DVec3, Vec3};
 use optim::geometry::signed_distance;
 use skeleton::kinematics::forward_kinematics;
 use skeleton::{Data, Preset};
-use viewer::camera::Ray;
-use viewer::obj_avatar::{bind_obj_human, is_obj_avatar, load_obj_human};
+use stage::camera::Ray;
+use stage::obj_avatar::{bind_obj_human, is_obj_avatar, load_obj_human};
+use stage::{Scene, Session};
 use viewer::picking::{SurfacePicker, dominant_joint};
-use viewer::{Scene, World};
 
 fn makehuman() -> PathBuf {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mesh/makehuman_base.obj");
@@ -21,7 +21,7 @@ fn makehuman() -> PathBuf {
     p
 }
 
-fn point(w: &World, name: &str) -> DVec3 {
+fn point(w: &Session, name: &str) -> DVec3 {
     let i = w.model.point_index(name).unwrap();
     let p = &w.model.points[i];
     w.data.world_from_joint[p.joint].transform_point3(p.point_in_joint)
@@ -77,7 +77,7 @@ fn makehuman_binds_with_normalised_weights_standing_on_the_floor_facing_x() {
 fn the_bound_hand_follows_the_hand_and_the_arm_bends_without_tearing() {
     let path = makehuman();
     let human = load_obj_human(&path).unwrap();
-    let mut w = World::new(Preset::P50M).unwrap();
+    let mut w = Session::new(Preset::P50M).unwrap();
     w.set_obj_avatar(&human).unwrap();
     // The zero posture: the skinned mesh is the bind mesh.
     w.q = w.model.zero_posture();
@@ -179,7 +179,7 @@ fn unusable_obj_files_are_errors_and_keep_the_avatar() {
     let e = load_obj_human(&cube).unwrap_err().to_string();
     assert!(e.contains("too few") && e.contains("cube.obj"), "{e}");
     assert!(load_obj_human(Path::new("/no/such/human.obj")).is_err());
-    let w = World::new(Preset::P50M).unwrap();
+    let w = Session::new(Preset::P50M).unwrap();
     assert!(!is_obj_avatar(&w.avatar));
 }
 
@@ -193,7 +193,7 @@ fn front_ray(y: f32, z: f32) -> Ray {
 
 #[test]
 fn picking_hits_the_segment_under_the_ray() {
-    let w = World::new(Preset::P50M).unwrap();
+    let w = Session::new(Preset::P50M).unwrap();
     let m = w.model.clone();
     let joint = |seg: &str| m.segments[m.segment_index(seg).unwrap()].joint;
     let mut picker = SurfacePicker::default();
@@ -244,12 +244,12 @@ fn picking_hits_the_segment_under_the_ray() {
 
 #[test]
 fn a_picked_hot_point_sticks_to_its_segment_and_can_be_dragged_and_deleted() {
-    let mut w = World::new(Preset::P50M).unwrap();
+    let mut w = Session::new(Preset::P50M).unwrap();
     let z = point(&w, "sternum").z as f32 - 0.05;
     let mut picker = SurfacePicker::default();
     let hit = picker.pick(&w, &front_ray(0.0, z)).unwrap();
     let n = w.hot_points.len();
-    let i = w.add_surface_hot_point(&hit).unwrap();
+    let i = viewer::picking::add_surface_hot_point(&mut w, &hit).unwrap();
     assert_eq!(w.hot_points.len(), n + 1);
     let h = &w.hot_points[i];
     let segment = h.spec.segment.clone().unwrap();
@@ -278,7 +278,7 @@ fn a_picked_hot_point_sticks_to_its_segment_and_can_be_dragged_and_deleted() {
         "picked point {} m from its target",
         end.distance(goal)
     );
-    let reloaded = World::from_scene(
+    let reloaded = Session::from_scene(
         &Scene::from_json(
             &w.to_scene(None, Default::default()).to_json(),
             Path::new("x.json"),
@@ -308,7 +308,7 @@ fn a_scene_with_the_car_seat_solves_without_a_sphere_inside_the_seat() {
     assert!(seat.len() >= 4, "the seat's parts are obstacles");
     // The app's solver: frames of the IK session (which picks the sphere-obstacle pairs
     // near the current posture every frame) until it converges.
-    let mut w = World::from_scene(&scene).unwrap();
+    let mut w = Session::from_scene(&scene).unwrap();
     let mut status = None;
     for _ in 0..400 {
         let r = w.solve_posture().unwrap();

@@ -9,7 +9,7 @@ mod common;
 
 use common::is_skin;
 use image::RgbaImage;
-use viewer::Scene;
+use stage::Scene;
 use viewer::extract::BACKGROUND;
 
 fn is_background(p: &image::Rgba<u8>) -> bool {

@@ -71,7 +71,7 @@ fn dragging_the_right_hand_handle_moves_the_right_hand() {
     );
     assert!(app.messages().is_empty(), "{:?}", app.messages());
     let solve = app.world().last_solve.as_ref().expect("a solve");
-    assert_eq!(solve.solver, viewer::scene::SolverKind::Advanced);
+    assert_eq!(solve.solver, stage::scene::SolverKind::Advanced);
     assert!(
         app.world().out_of_range.is_empty(),
         "{:?}",

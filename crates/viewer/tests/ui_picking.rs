@@ -7,8 +7,8 @@
 mod common;
 
 use egui_kittest::Harness;
+use stage::props::ObjProp;
 use viewer::egui::{self, Vec2};
-use viewer::props::ObjProp;
 use viewer::{AppOptions, MannequinApp};
 
 fn harness() -> Option<Harness<'static, MannequinApp>> {

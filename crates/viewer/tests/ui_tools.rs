@@ -281,7 +281,7 @@ fn the_grasp_button_closes_the_hand_on_the_joystick_and_the_close_up_frames_it()
         "{:?}",
         h.state().messages()
     );
-    assert!(h.state().world().grasp_object.is_some());
+    assert!(h.state().overlays().grasp_object.is_some());
     h.get_by_label_contains("Grasped");
     h.get_by_label("Hand close-up").click_accesskit();
     h.run_steps(3);
@@ -358,8 +358,8 @@ fn force_extension_curves_and_the_stress_overlay_from_the_panel() {
     h.run_steps(2);
     let o = h
         .state()
-        .world()
-        .stress_overlay
+        .overlays()
+        .stress
         .clone()
         .expect("a stress overlay");
     assert!(o.converged && o.force_n > 50.0, "{o:?}");
@@ -507,7 +507,12 @@ fn the_seated_reach_envelope_stays_out_of_the_seat_the_desk_and_the_floor() {
             + u8::from(s.angles.trunk_side_bend_deg > o.side_bend_deg);
         assert_eq!(s.scores.trunk, expect, "{:?}", s.angles);
     }
-    let d = w.reach_envelope.as_ref().expect("an envelope drawn");
+    let d = h
+        .state()
+        .overlays()
+        .reach
+        .as_ref()
+        .expect("an envelope drawn");
     let r_max = d.envelope.radii_m.iter().cloned().fold(0.0, f64::max);
     // A seated adult reaches well beyond the length of the arm (0.63 m from shoulder to
     // palm for P50M) with the trunk, and not farther than the rays go.

@@ -9,9 +9,9 @@ use eframe::egui::{self, Color32, RichText};
 
 use super::MannequinApp;
 use crate::extract::HandleId;
-use crate::obj_avatar::{ObjHuman, is_obj_avatar, load_obj_human};
 use crate::picking::SurfacePicker;
-use crate::props::ObjProp;
+use stage::obj_avatar::{ObjHuman, is_obj_avatar, load_obj_human};
+use stage::props::ObjProp;
 
 /// State of the tools.
 #[derive(Debug)]
@@ -131,7 +131,8 @@ impl MannequinApp {
                     let (x, y) = self.ndc(p);
                     let ray = self.camera.ray(x, y, self.viewport.aspect_ratio());
                     let hit = self.tools.picker.pick(&self.world, &ray);
-                    self.tools.selected = hit.and_then(|h| self.world.add_surface_hot_point(&h));
+                    self.tools.selected = hit
+                        .and_then(|h| crate::picking::add_surface_hot_point(&mut self.world, &h));
                     if let Some(i) = self.tools.selected {
                         self.notice = Some(format!("added {}", self.world.hot_points[i].label));
                     }

@@ -18,8 +18,8 @@ pub use blit::Blitter;
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3};
 
-use crate::camera::OrbitCamera;
 use crate::extract::{FrameScene, LineVertex, MeshVertex};
+use stage::camera::OrbitCamera;
 
 /// Format of the resolved colour texture (sRGB-encoded bytes, no hardware conversion).
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;

@@ -12,7 +12,7 @@ use optim::geometry::{Obstacle, TriMesh};
 use skeleton::kinematics::{forward_kinematics, parent_from_joint};
 use skeleton::sample_models::{Lcg, human_p50m};
 use skeleton::{Data, Model};
-use viewer::export::{self, ExportInput, MotionClip, yup_from_zup};
+use stage::export::{self, ExportInput, MotionClip, yup_from_zup};
 
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mannequin-export-{tag}-{}", std::process::id()));
@@ -195,11 +195,11 @@ fn check_posture_file(path: &Path, m: &Model, q: &[f64]) {
     }
     // Skinning the file's mesh as a glTF viewer does (joint matrix = node world transform x
     // inverse bind matrix) gives the app's skinned surface for this posture.
-    let avatar = viewer::avatar::build_avatar(m).expect("avatar");
+    let avatar = stage::avatar::build_avatar(m).expect("avatar");
     let mut transforms = Vec::new();
-    viewer::skinning::skinning_transforms(m, &d, &avatar, &mut transforms);
+    stage::skinning::skinning_transforms(m, &d, &avatar, &mut transforms);
     let (mut ours, mut our_normals) = (Vec::new(), Vec::new());
-    viewer::skinning::skin_mesh(&avatar, &transforms, &mut ours, &mut our_normals);
+    stage::skinning::skin_mesh(&avatar, &transforms, &mut ours, &mut our_normals);
     let joint_mats: Vec<Mat4> = skin
         .joints()
         .zip(&ibm)
@@ -695,14 +695,14 @@ fn khronos_validator_finds_no_errors_and_no_warnings() {
 
 #[test]
 fn the_app_hooks_export_a_world_and_import_it_into_another() {
-    let mut w = viewer::World::new(skeleton::Preset::P50F).expect("world");
+    let mut w = stage::Session::new(skeleton::Preset::P50F).expect("world");
     let i = w.model.dof_index("r_elbow_flexion").expect("dof");
     w.set_dof(i, 1.1).expect("set");
     let dir = temp_dir("world");
     let path = dir.join("world.glb");
     let files = export::export_world(&w, &path).expect("export");
     assert_eq!(files, vec![path.clone()]);
-    let mut other = viewer::World::new(skeleton::Preset::P50F).expect("world");
+    let mut other = stage::Session::new(skeleton::Preset::P50F).expect("world");
     assert!((other.q[i] - 1.1).abs() > 0.1);
     let imported = export::import_into_world(&mut other, &path).expect("import");
     assert_eq!(imported.q, w.q);

@@ -106,7 +106,7 @@ impl MuscleOverlay {
 #[cfg(test)]
 mod tests {
     use crate::scene::Scene;
-    use crate::world::World;
+    use crate::session::Session;
 
     #[test]
     fn a_load_in_the_hand_activates_the_elbow_flexors_of_that_arm() {
@@ -117,7 +117,7 @@ mod tests {
             std::path::Path::new("."),
         )
         .expect("scene");
-        let mut w = World::from_scene(&scene).expect("world");
+        let mut w = Session::from_scene(&scene).expect("world");
         w.set_muscles_shown(true);
         let m = w.muscles.as_ref().expect("muscles on the body");
         assert!(m.len() > 200, "{} muscle lines", m.len());

@@ -20,7 +20,7 @@ use skeleton::jacobian::point_jacobian;
 use skeleton::kinematics::forward_kinematics;
 use skeleton::{Data, Model};
 
-use crate::error::ViewerError;
+use crate::error::StageError;
 
 /// Options of [`StandardIk::solve`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,18 +116,18 @@ impl StandardIk {
         targets: &[IkTarget],
         frozen: &[bool],
         options: &IkOptions,
-    ) -> Result<IkReport, ViewerError> {
+    ) -> Result<IkReport, StageError> {
         let start = Instant::now();
         let n = model.nv();
         for t in targets {
             if t.point.joint >= n {
-                return Err(ViewerError::InvalidTarget(format!(
+                return Err(StageError::InvalidTarget(format!(
                     "joint index {} out of range",
                     t.point.joint
                 )));
             }
             if !t.target.is_finite() || !t.point.point_in_joint.is_finite() {
-                return Err(ViewerError::InvalidTarget(
+                return Err(StageError::InvalidTarget(
                     "the target position is not finite".to_owned(),
                 ));
             }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
-use crate::error::ViewerError;
+use crate::error::StageError;
 
 /// One object (an `o` or `g` run) of an OBJ file: welded vertices and triangles.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,8 +25,8 @@ pub struct ObjObject {
 }
 
 /// Maps an OBJ loading failure to the viewer's error, naming the file.
-fn obj_error(path: &Path, reason: impl Into<String>) -> ViewerError {
-    ViewerError::Obj {
+fn obj_error(path: &Path, reason: impl Into<String>) -> StageError {
+    StageError::Obj {
         path: path.to_path_buf(),
         reason: reason.into(),
     }
@@ -35,9 +35,9 @@ fn obj_error(path: &Path, reason: impl Into<String>) -> ViewerError {
 /// Reads every object of an OBJ file. Objects without triangles (lines, points, empty
 /// groups) are left out.
 ///
-/// Errors: [`ViewerError::Obj`] when the file cannot be opened or parsed, has no triangle,
+/// Errors: [`StageError::Obj`] when the file cannot be opened or parsed, has no triangle,
 /// or has a non-finite coordinate.
-pub fn load_obj_objects(path: &Path) -> Result<Vec<ObjObject>, ViewerError> {
+pub fn load_obj_objects(path: &Path) -> Result<Vec<ObjObject>, StageError> {
     let file = std::fs::File::open(path).map_err(|e| obj_error(path, e.to_string()))?;
     let mut reader = std::io::BufReader::new(file);
     // Materials are not needed: every `mtllib` resolves to an empty material list.

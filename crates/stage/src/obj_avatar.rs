@@ -37,9 +37,9 @@ use skeleton::{Data, Model};
 use crate::avatar::{
     AvatarMesh, MAX_INFLUENCES, MeshPart, SKIN_COLOR, SkinWeights, vertex_normals,
 };
-use crate::error::ViewerError;
+use crate::error::StageError;
 use crate::obj::{ObjObject, load_obj_objects, merge_objects};
-use crate::world::World;
+use crate::session::Session;
 
 /// The fewest triangles an OBJ human mesh may have.
 pub const MIN_HUMAN_TRIANGLES: usize = 100;
@@ -75,8 +75,8 @@ pub struct BindReport {
     pub smoothing_steps: usize,
 }
 
-fn obj_error(path: &Path, reason: impl Into<String>) -> ViewerError {
-    ViewerError::Obj {
+fn obj_error(path: &Path, reason: impl Into<String>) -> StageError {
+    StageError::Obj {
         path: path.to_path_buf(),
         reason: reason.into(),
     }
@@ -87,7 +87,7 @@ fn obj_error(path: &Path, reason: impl Into<String>) -> ViewerError {
 ///
 /// Errors: the file cannot be read, or has fewer than [`MIN_HUMAN_TRIANGLES`] triangles or
 /// no height.
-pub fn load_obj_human(path: &Path) -> Result<ObjHuman, ViewerError> {
+pub fn load_obj_human(path: &Path) -> Result<ObjHuman, StageError> {
     let objects = load_obj_objects(path)?;
     let helper = |o: &ObjObject| {
         let n = o.name.to_ascii_lowercase();
@@ -178,10 +178,10 @@ fn segment_distance(a: DVec3, b: DVec3, p: DVec3) -> f64 {
 }
 
 /// World position of a named body point in `data`'s posture.
-fn point(model: &Model, data: &Data, name: &str) -> Result<DVec3, ViewerError> {
+fn point(model: &Model, data: &Data, name: &str) -> Result<DVec3, StageError> {
     let i = model
         .point_index(name)
-        .map_err(|_| ViewerError::MissingPart {
+        .map_err(|_| StageError::MissingPart {
             kind: "point",
             name: name.to_owned(),
         })?;
@@ -189,8 +189,8 @@ fn point(model: &Model, data: &Data, name: &str) -> Result<DVec3, ViewerError> {
     Ok(data.world_from_joint[p.joint].transform_point3(p.point_in_joint))
 }
 
-fn dof(model: &Model, name: &str) -> Result<usize, ViewerError> {
-    model.dof_index(name).map_err(|_| ViewerError::MissingPart {
+fn dof(model: &Model, name: &str) -> Result<usize, StageError> {
+    model.dof_index(name).map_err(|_| StageError::MissingPart {
         kind: "DOF",
         name: name.to_owned(),
     })
@@ -198,12 +198,12 @@ fn dof(model: &Model, name: &str) -> Result<usize, ViewerError> {
 
 /// Binds an OBJ human mesh to a model of the 105-DOF body (see the module docs).
 ///
-/// Errors: [`ViewerError::MissingPart`] for a model without the body's points and DOF, or
-/// [`ViewerError::Obj`] for a mesh without height.
+/// Errors: [`StageError::MissingPart`] for a model without the body's points and DOF, or
+/// [`StageError::Obj`] for a mesh without height.
 pub fn bind_obj_human(
     model: &Model,
     human: &ObjHuman,
-) -> Result<(AvatarMesh, BindReport), ViewerError> {
+) -> Result<(AvatarMesh, BindReport), StageError> {
     let src = &human.mesh;
     let (lo, hi) = src.positions.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
@@ -324,7 +324,7 @@ pub fn bind_obj_human(
             let want = (t - shoulder).normalize_or_zero().as_dvec3();
             let flex = dof(model, &format!("{side}_shoulder_flexion"))?;
             let abd = dof(model, &format!("{side}_shoulder_abduction"))?;
-            let mut cost = |f: f64, a: f64, q: &mut Vec<f64>| -> Result<f64, ViewerError> {
+            let mut cost = |f: f64, a: f64, q: &mut Vec<f64>| -> Result<f64, StageError> {
                 q[flex] = f;
                 q[abd] = a;
                 forward_kinematics(model, &mut data, q)?;
@@ -526,40 +526,13 @@ pub fn is_obj_avatar(mesh: &AvatarMesh) -> bool {
         .is_some_and(|p| p.name.starts_with("obj:"))
 }
 
-impl World {
+impl Session {
     /// Replaces the avatar surface with an OBJ human mesh bound to this world's model, and
     /// re-skins it. On error the current avatar stays.
-    pub fn set_obj_avatar(&mut self, human: &ObjHuman) -> Result<BindReport, ViewerError> {
+    pub fn set_obj_avatar(&mut self, human: &ObjHuman) -> Result<BindReport, StageError> {
         let (mesh, report) = bind_obj_human(&self.model, human)?;
         self.avatar = mesh;
         self.update_kinematics()?;
         Ok(report)
     }
-}
-
-/// Renders a scene offscreen with an OBJ human mesh as the avatar (what
-/// `mannequin render SCENE --avatar FILE.obj` does), its posture solved first when `solve` is
-/// set (as [`crate::headless::render_scene_png_posed`]).
-pub fn render_scene_png_with_avatar(
-    scene: &crate::Scene,
-    avatar: &Path,
-    width: u32,
-    height: u32,
-    solve: bool,
-) -> Result<crate::headless::RenderedPng, ViewerError> {
-    scene.validate()?;
-    let human = load_obj_human(avatar)?;
-    let mut world = World::from_scene(scene)?;
-    world.set_obj_avatar(&human)?;
-    let solve = if solve { world.solve_fully(40)? } else { None };
-    let mut r = crate::HeadlessRenderer::new()?;
-    let frame =
-        crate::extract::extract(&world, &scene.display, crate::extract::Highlight::default());
-    let camera = crate::headless::scene_camera(scene, &world, width as f32 / height.max(1) as f32);
-    let image = r.render(&frame, &camera, width, height)?;
-    Ok(crate::headless::RenderedPng {
-        png: crate::headless::encode_png(&image)?,
-        adapter: r.adapter_description(),
-        solve,
-    })
 }

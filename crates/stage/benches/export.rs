@@ -4,8 +4,8 @@
 //! Run with `cargo bench -p viewer --bench export`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use stage::export::{ExportInput, MotionClip, bvh, gltf};
 use std::hint::black_box;
-use viewer::export::{ExportInput, MotionClip, bvh, gltf};
 
 fn bench_export(c: &mut Criterion) {
     let model = skeleton::sample_models::human_p50m();

@@ -1,5 +1,5 @@
 //! Writes the props the project ships (`assets/props/*.obj`), built from boxes, cylinders and
-//! tori by `viewer::props`: `cargo run -p viewer --example make_props [OUT_DIR]`.
+//! tori by `stage::props`: `cargo run -p viewer --example make_props [OUT_DIR]`.
 
 use std::path::PathBuf;
 
@@ -9,9 +9,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/props"));
     std::fs::create_dir_all(&dir)?;
-    for (file, title, model) in viewer::props::shipped_props() {
+    for (file, title, model) in stage::props::shipped_props() {
         let path = dir.join(file);
-        viewer::io::write_atomic(&path, model.to_obj(title).as_bytes())?;
+        stage::io::write_atomic(&path, model.to_obj(title).as_bytes())?;
         let triangles: usize = model.parts.iter().map(|(_, m)| m.triangles.len()).sum();
         println!(
             "wrote {} ({} parts, {triangles} triangles)",

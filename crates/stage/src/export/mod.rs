@@ -44,7 +44,7 @@ pub enum ExportError {
     /// Writing a file failed (the earlier file, if any, is intact), or the avatar or the
     /// model could not be built.
     #[error(transparent)]
-    Viewer(#[from] crate::error::ViewerError),
+    Viewer(#[from] crate::error::StageError),
     /// The model rejected a posture.
     #[error("model: {0}")]
     Model(#[from] skeleton::SkeletonError),
@@ -215,17 +215,17 @@ pub fn yup_from_zup_quat() -> DQuat {
 /// full, a size limit, a missing directory) therefore leaves every earlier file intact, and
 /// removes the temporary files; only a failing rename after the first could leave a mixed
 /// set. Used for a `.gltf` and its `.bin`.
-pub fn write_files_atomic(files: &[(&Path, &[u8])]) -> Result<(), crate::error::ViewerError> {
-    use crate::error::ViewerError;
+pub fn write_files_atomic(files: &[(&Path, &[u8])]) -> Result<(), crate::error::StageError> {
+    use crate::error::StageError;
     use std::io::Write;
     let mut temps: Vec<PathBuf> = Vec::new();
     let fail = |what: &'static str, p: &Path| {
         let path = p.to_path_buf();
-        move |source| ViewerError::Write { path, what, source }
+        move |source| StageError::Write { path, what, source }
     };
     let staged = (|| {
         for (path, bytes) in files {
-            let name = path.file_name().ok_or_else(|| ViewerError::Write {
+            let name = path.file_name().ok_or_else(|| StageError::Write {
                 path: path.to_path_buf(),
                 what: "is not a file path",
                 source: std::io::Error::from(std::io::ErrorKind::InvalidInput),
@@ -253,7 +253,7 @@ pub fn write_files_atomic(files: &[(&Path, &[u8])]) -> Result<(), crate::error::
             for t in &temps[k..] {
                 let _ = std::fs::remove_file(t);
             }
-            return Err(ViewerError::Write {
+            return Err(StageError::Write {
                 path: path.to_path_buf(),
                 what: "cannot rename the temporary file to",
                 source,
@@ -309,7 +309,7 @@ pub fn export_to_path(input: &ExportInput<'_>, path: &Path) -> Result<Vec<PathBu
 
 /// The app's export: the world's model, posture, obstacles (scene obstacles and props) and
 /// measures to `path` (`.glb`, `.gltf` or `.bvh`).
-pub fn export_world(world: &crate::World, path: &Path) -> Result<Vec<PathBuf>, ExportError> {
+pub fn export_world(world: &crate::Session, path: &Path) -> Result<Vec<PathBuf>, ExportError> {
     let mut obstacles = world.obstacles.clone();
     obstacles.extend(world.props.iter().map(crate::scene::BoxProp::obstacle));
     let extras = serde_json::json!({
@@ -331,7 +331,7 @@ pub fn export_world(world: &crate::World, path: &Path) -> Result<Vec<PathBuf>, E
 /// (every DOF the file names, clamped to its range; the targets follow the new posture).
 /// Returns the imported posture; the world is unchanged on error.
 pub fn import_into_world(
-    world: &mut crate::World,
+    world: &mut crate::Session,
     path: &Path,
 ) -> Result<ImportedPosture, ExportError> {
     let imported = import_posture(path)?;

@@ -3,19 +3,19 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::error::ViewerError;
+use crate::error::StageError;
 
 /// Writes `bytes` to `path` atomically: into a temporary file in the same directory, flushed
 /// to disk, then renamed over `path`. On any failure the previous file at `path` (if any) is
 /// left untouched and the temporary file is removed.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ViewerError> {
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), StageError> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
     let name = path
         .file_name()
-        .ok_or_else(|| ViewerError::Write {
+        .ok_or_else(|| StageError::Write {
             path: path.to_path_buf(),
             what: "is not a file path",
             source: std::io::Error::from(std::io::ErrorKind::InvalidInput),
@@ -25,13 +25,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ViewerError> {
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let fail = |what: &'static str, p: &Path| {
         let p = p.to_path_buf();
-        move |source| ViewerError::Write {
+        move |source| StageError::Write {
             path: p,
             what,
             source,
         }
     };
-    let result = (|| -> Result<(), ViewerError> {
+    let result = (|| -> Result<(), StageError> {
         let mut f = std::fs::File::create(&tmp).map_err(fail("cannot create", &tmp))?;
         f.write_all(bytes).map_err(fail("cannot write", &tmp))?;
         f.sync_all().map_err(fail("cannot flush", &tmp))?;

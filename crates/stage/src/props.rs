@@ -27,7 +27,7 @@ use optim::geometry::{Obstacle, TriMesh};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::error::ViewerError;
+use crate::error::StageError;
 use crate::obj::{load_obj_objects, resolve_path};
 
 /// An OBJ prop placed in the world (the `"shape": "obj"` obstacle of a scene).
@@ -71,17 +71,17 @@ impl ObjProp {
     /// Reads the file (relative paths also against `base`, the scene file's folder) and
     /// returns one mesh obstacle per object, placed in the world.
     ///
-    /// Errors: [`ViewerError::Obj`] for a file that cannot be read, and
-    /// [`ViewerError::InvalidScene`] for a non-finite placement or a scale that is not
+    /// Errors: [`StageError::Obj`] for a file that cannot be read, and
+    /// [`StageError::InvalidScene`] for a non-finite placement or a scale that is not
     /// positive.
-    pub fn load(&self, base: Option<&Path>) -> Result<Vec<Obstacle>, ViewerError> {
+    pub fn load(&self, base: Option<&Path>) -> Result<Vec<Obstacle>, StageError> {
         let finite = self
             .position
             .iter()
             .chain(&self.rotation_deg)
             .all(|v| v.is_finite());
         if !(finite && self.scale.is_finite() && self.scale > 0.0) {
-            return Err(ViewerError::InvalidScene(format!(
+            return Err(StageError::InvalidScene(format!(
                 "obj prop {}: position and rotation must be finite and the scale positive",
                 self.path
             )));
@@ -96,7 +96,7 @@ impl ObjProp {
                 .iter()
                 .map(|p| r * (p.as_dvec3() * self.scale) + t)
                 .collect();
-            let mesh = TriMesh::new(vertices, o.triangles).ok_or_else(|| ViewerError::Obj {
+            let mesh = TriMesh::new(vertices, o.triangles).ok_or_else(|| StageError::Obj {
                 path: path.clone(),
                 reason: format!("object {:?} is not a valid mesh", o.name),
             })?;
@@ -108,10 +108,7 @@ impl ObjProp {
 
 /// Replaces every `"shape": "obj"` entry of a scene's `obstacles` array by the mesh
 /// obstacles of its file (see the module docs). `origin` is the scene file.
-pub fn expand_obj_obstacles(
-    map: &mut Map<String, Value>,
-    origin: &Path,
-) -> Result<(), ViewerError> {
+pub fn expand_obj_obstacles(map: &mut Map<String, Value>, origin: &Path) -> Result<(), StageError> {
     let Some(Value::Array(list)) = map.get_mut("obstacles") else {
         return Ok(());
     };
@@ -134,11 +131,11 @@ pub fn expand_obj_obstacles(
         }
         fields.remove("shape");
         let prop: ObjProp = serde_json::from_value(Value::Object(fields)).map_err(|e| {
-            ViewerError::InvalidScene(format!("{}: obj obstacle: {e}", origin.display()))
+            StageError::InvalidScene(format!("{}: obj obstacle: {e}", origin.display()))
         })?;
         for mesh in prop.load(base)? {
             out.push(serde_json::to_value(&mesh).map_err(|e| {
-                ViewerError::InvalidScene(format!("{}: obj obstacle: {e}", origin.display()))
+                StageError::InvalidScene(format!("{}: obj obstacle: {e}", origin.display()))
             })?);
         }
     }
@@ -258,7 +255,7 @@ impl PropModel {
     /// The prop as OBJ text: one `o` object per part, coordinates in metres (mm precision).
     pub fn to_obj(&self, title: &str) -> String {
         let mut s = format!(
-            "# {title}\n# Made by mannequin's prop generator (cargo run -p viewer --example make_props).\n# Units: metres. Axes: +Z up, +X forward.\n"
+            "# {title}\n# Made by mannequin's prop generator (cargo run -p stage --example make_props).\n# Units: metres. Axes: +Z up, +X forward.\n"
         );
         let mut base = 1u32;
         for (name, m) in &self.parts {

@@ -59,8 +59,50 @@ use serde_json::{Map, Value};
 use skeleton::Preset;
 
 use crate::camera::OrbitCamera;
-use crate::error::ViewerError;
-use crate::extract::DisplayOptions;
+use crate::error::StageError;
+
+/// Which layers to draw (in a scene file: `"display": {"skeleton": true, ...}`, each field
+/// optional).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DisplayOptions {
+    /// The skinned avatar surface.
+    pub surface: bool,
+    /// Skeleton lines between joint centres (drawn over everything).
+    pub skeleton: bool,
+    /// The model's collision spheres (translucent, over everything).
+    pub spheres: bool,
+    /// Hot point handles and their targets.
+    pub handles: bool,
+    /// The ground grid.
+    pub grid: bool,
+    /// Shadows of the directional light.
+    pub shadows: bool,
+    /// The joint-torque overlay: the surface and markers at the joints coloured by the static
+    /// joint torque (the viewer's torque overlay).
+    pub torques: bool,
+    /// Top of the torque colour scale (N m); 0: the largest joint torque of the posture.
+    pub torque_scale_nm: u32,
+    /// The muscle-activation overlay: each muscle's path as a line coloured by its
+    /// activation ([`crate::muscle_overlay`]).
+    pub muscles: bool,
+}
+
+impl Default for DisplayOptions {
+    fn default() -> Self {
+        DisplayOptions {
+            surface: true,
+            skeleton: false,
+            spheres: false,
+            handles: true,
+            grid: true,
+            shadows: true,
+            torques: false,
+            torque_scale_nm: 0,
+            muscles: false,
+        }
+    }
+}
 
 /// An axis-aligned box in the environment (a table top, a table leg, a shelf).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -258,14 +300,14 @@ impl Scene {
     }
 
     /// Parses scene JSON. `origin` names the source in error messages.
-    pub fn from_json(text: &str, origin: &Path) -> Result<Scene, ViewerError> {
-        let parse_error = |source| ViewerError::SceneParse {
+    pub fn from_json(text: &str, origin: &Path) -> Result<Scene, StageError> {
+        let parse_error = |source| StageError::SceneParse {
             path: origin.to_path_buf(),
             source,
         };
         let value: Value = serde_json::from_str(text).map_err(parse_error)?;
         let Value::Object(mut map) = value else {
-            return Err(ViewerError::InvalidScene(format!(
+            return Err(StageError::InvalidScene(format!(
                 "{}: a scene is a JSON object",
                 origin.display()
             )));
@@ -273,7 +315,7 @@ impl Scene {
         // The older names of the render scene format.
         if let Some(p) = map.remove("posture") {
             if map.contains_key("initial_posture") {
-                return Err(ViewerError::InvalidScene(format!(
+                return Err(StageError::InvalidScene(format!(
                     "{}: give \"initial_posture\" or its older name \"posture\", not both",
                     origin.display()
                 )));
@@ -315,8 +357,8 @@ impl Scene {
     }
 
     /// Reads and parses a scene file.
-    pub fn load(path: &Path) -> Result<Scene, ViewerError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ViewerError::SceneRead {
+    pub fn load(path: &Path) -> Result<Scene, StageError> {
+        let text = std::fs::read_to_string(path).map_err(|source| StageError::SceneRead {
             path: path.to_path_buf(),
             source,
         })?;
@@ -369,12 +411,12 @@ impl Scene {
     /// The scene's `lift` block (the NIOSH lifting task `mannequin ergo` evaluates), if any.
     ///
     /// Errors: a block that is not a [`ergonomics::niosh::LiftSpec`].
-    pub fn lift_spec(&self) -> Result<Option<ergonomics::niosh::LiftSpec>, ViewerError> {
+    pub fn lift_spec(&self) -> Result<Option<ergonomics::niosh::LiftSpec>, StageError> {
         self.kept
             .get("lift")
             .map(|v| {
                 serde_json::from_value(v.clone())
-                    .map_err(|e| ViewerError::InvalidScene(format!("in the lift block: {e}")))
+                    .map_err(|e| StageError::InvalidScene(format!("in the lift block: {e}")))
             })
             .transpose()
     }
@@ -383,7 +425,7 @@ impl Scene {
     /// `mannequin ergo` reads it), the defaults without one.
     ///
     /// Errors: a block that is not `{"rula": RulaOptions}`.
-    pub fn assess_options(&self) -> Result<ergonomics::AssessOptions, ViewerError> {
+    pub fn assess_options(&self) -> Result<ergonomics::AssessOptions, StageError> {
         #[derive(serde::Deserialize, Default)]
         #[serde(deny_unknown_fields, default)]
         struct Block {
@@ -393,30 +435,30 @@ impl Scene {
             return Ok(ergonomics::AssessOptions::default());
         };
         let b: Block = serde_json::from_value(v.clone())
-            .map_err(|e| ViewerError::InvalidScene(format!("in the ergonomics block: {e}")))?;
+            .map_err(|e| StageError::InvalidScene(format!("in the ergonomics block: {e}")))?;
         Ok(ergonomics::AssessOptions { rula: b.rula })
     }
 
     /// Checks what can be checked without building the model: the body, finite initial
     /// posture values, the camera, positive prop sizes, the frame budget. Names are checked
-    /// against the model by [`crate::world::World::from_scene`].
-    pub fn validate(&self) -> Result<(), ViewerError> {
+    /// against the model by [`crate::session::Session::from_scene`].
+    pub fn validate(&self) -> Result<(), StageError> {
         self.problem
             .anthropometry
             .anthropometry()
-            .map_err(|e| ViewerError::InvalidScene(e.to_string()))?;
+            .map_err(|e| StageError::InvalidScene(e.to_string()))?;
         if let Some((name, v)) = self
             .problem
             .initial_posture
             .iter()
             .find(|(_, v)| !v.is_finite())
         {
-            return Err(ViewerError::InvalidScene(format!(
+            return Err(StageError::InvalidScene(format!(
                 "posture value of {name} is not finite: {v}"
             )));
         }
         if let Some(c) = &self.camera {
-            c.validate().map_err(ViewerError::InvalidScene)?;
+            c.validate().map_err(StageError::InvalidScene)?;
         }
         for p in &self.props {
             let ok_size = p
@@ -425,14 +467,14 @@ impl Scene {
                 .all(|s| s.is_finite() && *s > 0.0 && *s < 100.0);
             let ok_center = p.center_m.iter().all(|c| c.is_finite() && c.abs() < 1000.0);
             if !(ok_size && ok_center) {
-                return Err(ViewerError::InvalidScene(format!(
+                return Err(StageError::InvalidScene(format!(
                     "prop {:?}: centre must be finite and each size within 0..100 m",
                     p.name
                 )));
             }
         }
         if !(100..=1_000_000).contains(&self.app.frame_budget_us) {
-            return Err(ViewerError::InvalidScene(format!(
+            return Err(StageError::InvalidScene(format!(
                 "app.frame_budget_us must be within 100..=1000000, not {}",
                 self.app.frame_budget_us
             )));
@@ -445,7 +487,7 @@ impl Scene {
 mod tests {
     use super::*;
 
-    fn parse(s: &str) -> Result<Scene, ViewerError> {
+    fn parse(s: &str) -> Result<Scene, StageError> {
         Scene::from_json(s, Path::new("test.json"))
     }
 
@@ -464,7 +506,7 @@ mod tests {
             Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/ergonomics/lift-box.json");
         let s = Scene::load(&path).expect("the ergo example opens in the app");
         assert!(s.kept.contains_key("lift"), "{:?}", s.kept.keys());
-        let w = crate::World::from_scene(&s).expect("world");
+        let w = crate::Session::from_scene(&s).expect("world");
         let saved = w.to_scene(None, DisplayOptions::default());
         let back = Scene::from_json(&saved.to_json(), Path::new("saved")).expect("reload");
         assert_eq!(back.kept, s.kept);
@@ -472,7 +514,7 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/joystick.json");
         let s = Scene::load(&path).expect("joystick scene");
         assert!(s.problem.grasp.is_some());
-        let w = crate::World::from_scene(&s).expect("world");
+        let w = crate::Session::from_scene(&s).expect("world");
         let saved = w.to_scene(None, DisplayOptions::default());
         assert_eq!(saved.problem.grasp, s.problem.grasp);
     }

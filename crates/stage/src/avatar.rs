@@ -20,7 +20,7 @@ use std::ops::Range;
 use glam::{DAffine3, Vec3};
 use skeleton::{Model, Sex};
 
-use crate::error::ViewerError;
+use crate::error::StageError;
 
 /// Most joints that influence one vertex.
 pub const MAX_INFLUENCES: usize = 4;
@@ -476,26 +476,26 @@ struct Lookup<'m> {
 }
 
 impl Lookup<'_> {
-    fn dof(&self, name: &str) -> Result<usize, ViewerError> {
+    fn dof(&self, name: &str) -> Result<usize, StageError> {
         self.model
             .dof_index(name)
-            .map_err(|_| ViewerError::MissingPart {
+            .map_err(|_| StageError::MissingPart {
                 kind: "DOF",
                 name: name.to_owned(),
             })
     }
 
     /// Joint centre of a DOF in the zero posture.
-    fn joint_pos(&self, name: &str) -> Result<Vec3, ViewerError> {
+    fn joint_pos(&self, name: &str) -> Result<Vec3, StageError> {
         let j = self.dof(name)?;
         Ok(self.model.world_from_joint_zero[j].translation.as_vec3())
     }
 
-    fn point_pos(&self, name: &str) -> Result<Vec3, ViewerError> {
+    fn point_pos(&self, name: &str) -> Result<Vec3, StageError> {
         let i = self
             .model
             .point_index(name)
-            .map_err(|_| ViewerError::MissingPart {
+            .map_err(|_| StageError::MissingPart {
                 kind: "point",
                 name: name.to_owned(),
             })?;
@@ -506,11 +506,11 @@ impl Lookup<'_> {
     }
 
     /// Joint frame that carries a segment.
-    fn seg(&self, name: &str) -> Result<u16, ViewerError> {
+    fn seg(&self, name: &str) -> Result<u16, StageError> {
         let i = self
             .model
             .segment_index(name)
-            .map_err(|_| ViewerError::MissingPart {
+            .map_err(|_| StageError::MissingPart {
                 kind: "segment",
                 name: name.to_owned(),
             })?;
@@ -567,9 +567,9 @@ fn area_normalizer(profile: &[(f32, f32, f32)]) -> f32 {
 
 /// Builds the avatar surface of a human model made by [`skeleton::body::build_body`].
 ///
-/// Errors: [`ViewerError::MissingPart`] when the model lacks a segment, DOF or point of the
+/// Errors: [`StageError::MissingPart`] when the model lacks a segment, DOF or point of the
 /// 105-DOF body layout (e.g. a reduced model).
-pub fn build_avatar(model: &Model) -> Result<AvatarMesh, ViewerError> {
+pub fn build_avatar(model: &Model) -> Result<AvatarMesh, StageError> {
     let look = Lookup { model };
     let h = model.stature_m.max(0.5) as f32;
     let (mass, female, hl, hb) = match &model.anthropometry {
@@ -620,7 +620,7 @@ fn trunk(
     h: f32,
     girth: f32,
     female: bool,
-) -> Result<(), ViewerError> {
+) -> Result<(), StageError> {
     let pelvis = look.seg("pelvis")?;
     let spine = [
         look.seg("l4l5_segment")?,
@@ -697,7 +697,7 @@ fn neck_and_head(
     look: &Lookup<'_>,
     h: f32,
     girth: f32,
-) -> Result<(), ViewerError> {
+) -> Result<(), StageError> {
     let thorax = look.seg("t1t2_segment")?;
     let neck = look.seg("neck")?;
     let head = look.seg("head")?;
@@ -824,7 +824,7 @@ fn arm(
     side: &str,
     h: f32,
     hl: f32,
-) -> Result<(), ViewerError> {
+) -> Result<(), StageError> {
     let name = |n: &str| format!("{side}_{n}");
     let sh = look.joint_pos(&name("shoulder_flexion"))?;
     let el = look.joint_pos(&name("elbow_flexion"))?;
@@ -892,7 +892,7 @@ fn hand(
     s: f32,
     hb: f32,
     hl: f32,
-) -> Result<(), ViewerError> {
+) -> Result<(), StageError> {
     let name = |n: &str| format!("{side}_{n}");
     let wr = look.joint_pos(&name("wrist_flexion"))?;
     let j_fa = look.seg(&name("forearm"))?;
@@ -1009,7 +1009,7 @@ fn leg(
     side: &str,
     s: f32,
     h: f32,
-) -> Result<(), ViewerError> {
+) -> Result<(), StageError> {
     let name = |n: &str| format!("{side}_{n}");
     let hip = look.joint_pos(&name("hip_flexion"))?;
     let knee = look.joint_pos(&name("knee_flexion"))?;
@@ -1078,7 +1078,7 @@ fn leg(
 
 /// Foot: a flat-soled tube from the heel to the toe tip, bound to the foot and, past the ball,
 /// to the toes.
-fn foot(b: &mut MeshBuilder, look: &Lookup<'_>, side: &str) -> Result<(), ViewerError> {
+fn foot(b: &mut MeshBuilder, look: &Lookup<'_>, side: &str) -> Result<(), StageError> {
     let name = |n: &str| format!("{side}_{n}");
     let heel = look.point_pos(&name("heel"))?;
     let toe = look.point_pos(&name("toe_tip"))?;
@@ -1234,7 +1234,7 @@ mod tests {
     fn a_reduced_model_is_a_clear_error() {
         let m = skeleton::sample_models::planar_arm(3, 0.3, 1.0);
         match build_avatar(&m) {
-            Err(ViewerError::MissingPart { .. }) => {}
+            Err(StageError::MissingPart { .. }) => {}
             other => panic!("expected MissingPart, got {other:?}"),
         }
     }

@@ -2,7 +2,7 @@
 //! the skinned avatar, the hot points and their targets, the look-at target, the props and
 //! obstacles, and the posture solver's settings.
 //!
-//! The one place where "targets changed -> new posture" happens is [`World::solve_posture`].
+//! The one place where "targets changed -> new posture" happens is [`Session::solve_posture`].
 //! By default it runs the founding paper's "advanced IK": an [`optim::ik::IkSession`] whose
 //! constraints are the pinned hot points (a pinned foot also keeps the ball of the foot on the
 //! floor), warm-started from the last frame and time-boxed to [`AppSettings::frame_budget_us`],
@@ -28,10 +28,9 @@ use skeleton::{Data, Model, Preset};
 
 use crate::avatar::{AvatarMesh, build_avatar};
 use crate::camera::OrbitCamera;
-use crate::error::ViewerError;
-use crate::extract::DisplayOptions;
-use crate::overlay::JointGroups;
-use crate::scene::{AppSettings, BoxProp, Scene, SolverKind};
+use crate::error::StageError;
+use crate::joint_groups::JointGroups;
+use crate::scene::{AppSettings, BoxProp, DisplayOptions, Scene, SolverKind};
 use crate::skinning::{skin_mesh, skinning_transforms};
 use crate::standard_ik::{IkOptions, IkStatus, IkTarget, StandardIk};
 
@@ -107,7 +106,7 @@ pub struct HotPoint {
     /// For a foot: the point kept on the floor while pinned.
     pub floor: Option<FloorContact>,
     /// How far the target stays from obstacles (m): the clearance the collision spheres of the
-    /// point's segment need ([`World::solve_posture`] moves targets out of obstacles by it).
+    /// point's segment need ([`Session::solve_posture`] moves targets out of obstacles by it).
     pub clearance_m: f64,
 }
 
@@ -388,7 +387,7 @@ struct SceneExtras {
     balance: Option<bool>,
 }
 
-/// What one undo step restores ([`World::snapshot`], [`World::restore`]): the posture, the
+/// What one undo step restores ([`Session::snapshot`], [`Session::restore`]): the posture, the
 /// hot points with their pins and targets, the solver settings (look-at, vision, weights,
 /// toggles) and the frozen DOF. The body itself is not part of it: a new body starts a new
 /// history.
@@ -410,7 +409,7 @@ impl PoseState {
 
 /// The posed avatar and its surroundings.
 #[derive(Debug)]
-pub struct World {
+pub struct Session {
     /// The body the model was built from.
     pub body: BodySpec,
     /// The human model (immutable; a new body builds a new one).
@@ -451,16 +450,10 @@ pub struct World {
     pub torques: Vec<f64>,
     /// The model's DOF grouped by anatomical joint (for the torque overlay).
     pub joint_groups: JointGroups,
-    /// Torque magnitude per joint of [`World::joint_groups`] at `q` (N m).
+    /// Torque magnitude per joint of [`Session::joint_groups`] at `q` (N m).
     pub joint_torques: Vec<f64>,
-    /// The FEM stress of a muscle solid on the body (drawn while set).
-    pub stress_overlay: Option<crate::stress_panel::StressOverlay>,
     /// Muscle activations of the posture (while the muscle overlay is shown).
     pub muscles: Option<crate::muscle_overlay::MuscleOverlay>,
-    /// A reach envelope to draw (translucent), if one was computed and is shown.
-    pub reach_envelope: Option<crate::reach_panel::DrawnEnvelope>,
-    /// The object of the last grasp (drawn, not an obstacle of the posture solver).
-    pub grasp_object: Option<Obstacle>,
     /// Ergonomic assessment of `q` under the loads (RULA, L4/L5, strength), when the model
     /// has the joints it reads (the full body).
     pub assessment: Option<ergonomics::Assessment>,
@@ -474,7 +467,7 @@ pub struct World {
     /// Balance points (pelvis, c7) and the c7's forward offset from the heels standing.
     balance_points: Option<(PointRef, PointRef, f64)>,
     advanced: Option<Advanced>,
-    /// The frame budget is doubled this many times (see [`World::solve_posture`]).
+    /// The frame budget is doubled this many times (see [`Session::solve_posture`]).
     budget_doublings: u32,
     standard: StandardIk,
     targets: Vec<IkTarget>,
@@ -483,8 +476,8 @@ pub struct World {
     skin_transforms: Vec<Affine3A>,
 }
 
-fn invalid(e: impl std::fmt::Display) -> ViewerError {
-    ViewerError::InvalidScene(e.to_string())
+fn invalid(e: impl std::fmt::Display) -> StageError {
+    StageError::InvalidScene(e.to_string())
 }
 
 fn point_label(spec: &PointSpec) -> String {
@@ -498,14 +491,14 @@ fn point_label(spec: &PointSpec) -> String {
     }
 }
 
-impl World {
+impl Session {
     /// A standing avatar of `preset` in its neutral posture, with the default props.
-    pub fn new(preset: Preset) -> Result<World, ViewerError> {
+    pub fn new(preset: Preset) -> Result<Session, StageError> {
         let mut s = Scene::default_scene();
         s.problem.anthropometry = BodySpec::Preset {
             preset: preset.name().to_owned(),
         };
-        World::from_scene(&s)
+        Session::from_scene(&s)
     }
 
     /// The world a scene describes: its targets become pinned hot points (points that are
@@ -514,7 +507,7 @@ impl World {
     ///
     /// Errors: an unknown preset, DOF, point or segment name, a non-finite value (see
     /// [`Scene::validate`] and [`optim::scene::Scene::compile`]).
-    pub fn from_scene(scene: &Scene) -> Result<World, ViewerError> {
+    pub fn from_scene(scene: &Scene) -> Result<Session, StageError> {
         scene.validate()?;
         let assess_options = scene.assess_options()?;
         let lift_spec = scene.lift_spec()?;
@@ -632,7 +625,7 @@ impl World {
         let balance_points = {
             let mut d = Data::new(m);
             forward_kinematics(m, &mut d, &m.neutral)?;
-            let at = |name: &str| -> Result<(PointRef, DVec3), ViewerError> {
+            let at = |name: &str| -> Result<(PointRef, DVec3), StageError> {
                 let r = PointRef::named(m, name)?;
                 Ok((
                     r,
@@ -646,7 +639,7 @@ impl World {
             Some((pelvis, c7, c7_x.x - 0.5 * (rh.x + lh.x)))
         };
         let avatar = build_avatar(m)?;
-        let mut w = World {
+        let mut w = Session {
             balance_points,
             body: p.anthropometry.clone(),
             standard: StandardIk::new(m),
@@ -668,10 +661,7 @@ impl World {
             torques: vec![0.0; n],
             joint_groups: JointGroups::new(m),
             joint_torques: Vec::new(),
-            grasp_object: None,
-            reach_envelope: None,
             muscles: None,
-            stress_overlay: None,
             assessment: None,
             lift: None,
             lift_spec,
@@ -760,10 +750,10 @@ impl World {
 
     /// Rebuilds the model and avatar for another body, keeping the posture (by DOF name),
     /// the settings and which points are pinned; targets move to where the points now are.
-    pub fn set_body(&mut self, body: BodySpec) -> Result<(), ViewerError> {
+    pub fn set_body(&mut self, body: BodySpec) -> Result<(), StageError> {
         let mut scene = self.to_scene(None, DisplayOptions::default());
         scene.problem.anthropometry = body;
-        let mut w = World::from_scene(&scene)?;
+        let mut w = Session::from_scene(&scene)?;
         w.settings = self.settings.clone();
         // Frozen DOF keep their values by name.
         w.frozen_values.clone_from(&w.q);
@@ -772,8 +762,8 @@ impl World {
         Ok(())
     }
 
-    /// [`World::set_body`] for a preset.
-    pub fn set_preset(&mut self, preset: Preset) -> Result<(), ViewerError> {
+    /// [`Session::set_body`] for a preset.
+    pub fn set_preset(&mut self, preset: Preset) -> Result<(), StageError> {
         self.set_body(BodySpec::Preset {
             preset: preset.name().to_owned(),
         })
@@ -789,7 +779,7 @@ impl World {
         names: &[String],
         q_motion: &[f64],
         tau_motion: &[f64],
-    ) -> Result<(), ViewerError> {
+    ) -> Result<(), StageError> {
         self.q.iter_mut().for_each(|v| *v = 0.0);
         let mut found = Vec::with_capacity(names.len());
         for (k, name) in names.iter().enumerate() {
@@ -847,14 +837,14 @@ impl World {
     /// Goes back to `state` (posture, hot points, settings, frozen DOF) as it was, without
     /// solving. A state of another body (other DOF count or hot points on joints this model
     /// lacks) is refused and the world is unchanged.
-    pub fn restore(&mut self, state: &PoseState) -> Result<(), ViewerError> {
+    pub fn restore(&mut self, state: &PoseState) -> Result<(), StageError> {
         let n = self.model.nv();
         if state.q.len() != n
             || state.frozen.len() != n
             || state.frozen_values.len() != n
             || state.hot_points.iter().any(|h| h.at.joint >= n)
         {
-            return Err(ViewerError::InvalidScene(
+            return Err(StageError::InvalidScene(
                 "the undo step belongs to another body".into(),
             ));
         }
@@ -868,7 +858,7 @@ impl World {
     }
 
     /// Forward kinematics, skinning and the measures for the current `q`.
-    pub fn update_kinematics(&mut self) -> Result<(), ViewerError> {
+    pub fn update_kinematics(&mut self) -> Result<(), StageError> {
         forward_kinematics(&self.model, &mut self.data, &self.q)?;
         // The body stands on its pinned feet (heel and ball of each): their contact forces
         // take the floating base's wrench, so the legs carry the body ([`skeleton::support`]).
@@ -1082,7 +1072,7 @@ impl World {
     }
 
     /// Neutral posture, targets moved to the new point positions.
-    pub fn reset_posture(&mut self) -> Result<(), ViewerError> {
+    pub fn reset_posture(&mut self) -> Result<(), StageError> {
         self.q.clone_from(&self.model.neutral);
         self.frozen_values.clone_from(&self.model.neutral);
         self.update_kinematics()?;
@@ -1093,7 +1083,7 @@ impl World {
 
     /// Sets one DOF (clamped to its range), updates the kinematics and moves the targets to
     /// the new point positions so the solver does not pull the joint back.
-    pub fn set_dof(&mut self, dof: usize, value: f64) -> Result<(), ViewerError> {
+    pub fn set_dof(&mut self, dof: usize, value: f64) -> Result<(), StageError> {
         if dof < self.q.len() && value.is_finite() {
             self.q[dof] = value.clamp(self.model.lower[dof], self.model.upper[dof]);
             self.frozen_values[dof] = self.q[dof];
@@ -1133,7 +1123,7 @@ impl World {
         if self.settings.app.balance && self.balance_points.is_some() && self.support().is_some() {
             if self.support_balance().is_some() {
                 // Both feet pinned: the centre-of-pressure rows hold the balance
-                // ([`World::support_balance`]); the upper back's lean rows stay planes.
+                // ([`Session::support_balance`]); the upper back's lean rows stay planes.
                 slots.extend(UPPER_BACK_ROWS.map(Slot::Balance));
             } else {
                 slots.extend((0..BALANCE_ROWS.len()).map(Slot::Balance));
@@ -1333,7 +1323,7 @@ impl World {
     /// the posture unchanged (the solver keeps a feasible start over the infeasible iterates
     /// it had time for), the next frame's budget doubles, up to [`MAX_FRAME_BUDGET_US`]; it
     /// returns to the setting once a frame finishes.
-    pub fn solve_posture(&mut self) -> Result<SolveSummary, ViewerError> {
+    pub fn solve_posture(&mut self) -> Result<SolveSummary, StageError> {
         let summary = match self.settings.app.solver {
             SolverKind::Advanced => self.solve_advanced(),
             SolverKind::Standard => self.solve_standard()?,
@@ -1344,11 +1334,11 @@ impl World {
     }
 
     /// Solves the posture to the end, as the app does over its frames: repeated
-    /// [`World::solve_posture`] calls with a generous time budget until the solver finishes
+    /// [`Session::solve_posture`] calls with a generous time budget until the solver finishes
     /// (converged, unreachable, failed) or `max_rounds` rounds have run. Nothing to solve
     /// (every pinned point on its target, no scene constraints) returns `None`; otherwise the
     /// last round's summary with the iterations and seconds of all rounds.
-    pub fn solve_fully(&mut self, max_rounds: usize) -> Result<Option<SolveSummary>, ViewerError> {
+    pub fn solve_fully(&mut self, max_rounds: usize) -> Result<Option<SolveSummary>, StageError> {
         if !self.needs_solve() {
             return Ok(None);
         }
@@ -1574,7 +1564,7 @@ impl World {
         }
     }
 
-    fn solve_standard(&mut self) -> Result<SolveSummary, ViewerError> {
+    fn solve_standard(&mut self) -> Result<SolveSummary, StageError> {
         let start = Instant::now();
         self.targets.clear();
         let mut owners = Vec::with_capacity(self.hot_points.len());
@@ -1635,6 +1625,54 @@ impl World {
         })
     }
 
+    /// Adds a free hot point at `position` (world, m) on the body of `joint` (a picked surface
+    /// point: the joint with the largest skin weight there), at its offset in that segment's
+    /// frame. Returns its index, or `None` when the joint has no segment or the position is
+    /// not finite.
+    pub fn add_hot_point_on_joint(&mut self, joint: usize, position: DVec3) -> Option<usize> {
+        if !position.is_finite() {
+            return None;
+        }
+        let m = &*self.model;
+        let segment = m.segments.iter().find(|s| s.joint == joint)?;
+        let world_from_joint = self.data.world_from_joint.get(joint)?;
+        let offset = world_from_joint.inverse().transform_point3(position);
+        let at = PointRef {
+            joint,
+            point_in_joint: offset,
+        };
+        let name = format!(
+            "{}+[{:.3}, {:.3}, {:.3}]",
+            segment.name, offset.x, offset.y, offset.z
+        );
+        let label = format!("{} (picked)", segment.name.replace('_', " "));
+        self.hot_points.push(HotPoint {
+            at,
+            spec: PointSpec {
+                point: None,
+                segment: Some(segment.name.clone()),
+                offset: Some(offset),
+            },
+            name,
+            label,
+            pinned: false,
+            target: position,
+            floor: None,
+            clearance_m: clearance(m, &at),
+        });
+        Some(self.hot_points.len() - 1)
+    }
+
+    /// Removes hot point `i` (its target constraint goes with it). Returns whether it
+    /// existed.
+    pub fn remove_hot_point(&mut self, i: usize) -> bool {
+        if i >= self.hot_points.len() {
+            return false;
+        }
+        self.hot_points.remove(i);
+        true
+    }
+
     /// Bounding sphere (centre, radius) of the skinned avatar.
     pub fn avatar_bounds(&self) -> (Vec3, f32) {
         bounding_sphere(&self.skinned_positions)
@@ -1663,12 +1701,12 @@ pub fn bounding_sphere(points: &[Vec3]) -> (Vec3, f32) {
 mod tests {
     use super::*;
 
-    fn index(w: &World, name: &str) -> usize {
+    fn index(w: &Session, name: &str) -> usize {
         w.hot_point_index(name).unwrap()
     }
 
     /// Solves frames until the solver reports it finished (at most `frames`).
-    fn settle(w: &mut World, frames: usize) -> SolveSummary {
+    fn settle(w: &mut Session, frames: usize) -> SolveSummary {
         let mut last = w.solve_posture().unwrap();
         for _ in 1..frames {
             if last.status.finished() {
@@ -1680,8 +1718,8 @@ mod tests {
     }
 
     /// A generous budget: debug builds are slow, and the tests check postures, not speed.
-    fn world() -> World {
-        let mut w = World::from_scene(&Scene::default_scene()).unwrap();
+    fn world() -> Session {
+        let mut w = Session::from_scene(&Scene::default_scene()).unwrap();
         w.settings.app.frame_budget_us = 200_000;
         w
     }
@@ -1697,7 +1735,7 @@ mod tests {
         let text = std::fs::read_to_string(&path).expect("scene");
         let scene = Scene::from_json(&text, &path).expect("scene");
         let stands = |balance: bool| {
-            let mut w = World::from_scene(&scene).expect("world");
+            let mut w = Session::from_scene(&scene).expect("world");
             w.settings.app.balance = balance;
             w.solve_fully(40).expect("solve");
             let b = w
@@ -1731,7 +1769,7 @@ mod tests {
             mass_kg: Some(9.0),
             force: None,
         }];
-        let mut w = World::from_scene(&scene).expect("world");
+        let mut w = Session::from_scene(&scene).expect("world");
         let shoulder = w.model.dof_index("r_shoulder_flexion").expect("shoulder");
         w.q[shoulder] = 1.5;
         w.update_kinematics().expect("kinematics");
@@ -1781,14 +1819,14 @@ mod tests {
         s.problem
             .initial_posture
             .insert("r_elbow_flexion".into(), 1.3);
-        let w = World::from_scene(&s).unwrap();
+        let w = Session::from_scene(&s).unwrap();
         assert_eq!(w.q[w.model.dof_index("r_elbow_flexion").unwrap()], 1.3);
         s.problem.initial_posture.insert("r_elbw".into(), 1.0);
-        let e = World::from_scene(&s).unwrap_err().to_string();
+        let e = Session::from_scene(&s).unwrap_err().to_string();
         assert!(e.contains("r_elbw"), "{e}");
     }
 
-    fn drag_right_hand(w: &mut World, by: DVec3, frames: usize) -> (usize, DVec3) {
+    fn drag_right_hand(w: &mut Session, by: DVec3, frames: usize) -> (usize, DVec3) {
         let i = index(w, "r_palm");
         w.set_pinned(i, true);
         let start = w.hot_points[i].target;
@@ -1854,7 +1892,7 @@ mod tests {
     }
 
     /// Angle between the line of sight and the eye-to-target line.
-    fn gaze_angle(w: &World) -> f64 {
+    fn gaze_angle(w: &Session) -> f64 {
         w.measures.gaze_angle_rad
     }
 
@@ -2001,7 +2039,7 @@ mod tests {
                 continue;
             }
             let s = Scene::load(&path).unwrap();
-            let mut w = World::from_scene(&s).unwrap();
+            let mut w = Session::from_scene(&s).unwrap();
             w.settings.app.frame_budget_us = 200_000;
             let pinned = w.hot_points.iter().filter(|h| h.pinned).count();
             assert_eq!(pinned, s.problem.targets.len(), "{}", path.display());
@@ -2027,11 +2065,11 @@ mod tests {
         let text = s.to_json();
         let back = Scene::from_json(&text, std::path::Path::new("saved.json")).unwrap();
         assert_eq!(back, s);
-        let w2 = World::from_scene(&back).unwrap();
+        let w2 = Session::from_scene(&back).unwrap();
         for d in 0..w.model.nv() {
             assert!((w.q[d] - w2.q[d]).abs() < 1e-12, "{}", w.model.dof_names[d]);
         }
-        let pins = |w: &World| -> Vec<(String, DVec3)> {
+        let pins = |w: &Session| -> Vec<(String, DVec3)> {
             w.hot_points
                 .iter()
                 .filter(|h| h.pinned)
@@ -2056,7 +2094,7 @@ mod tests {
 
     #[test]
     fn changing_preset_keeps_the_posture() {
-        let mut w = World::new(Preset::P50M).unwrap();
+        let mut w = Session::new(Preset::P50M).unwrap();
         let e = w.model.dof_index("l_elbow_flexion").unwrap();
         w.set_dof(e, 1.0).unwrap();
         w.set_preset(Preset::P5F).unwrap();

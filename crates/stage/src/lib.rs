@@ -1,0 +1,38 @@
+//! The mannequin engine: everything a face of the product (the command line, the app, the
+//! offscreen renderer, Python) needs without a window or a GPU.
+//!
+//! - [`scene`]: the scene file, one reader and one writer (legacy keys, OBJ objects by
+//!   reference, camera, display layers, solver settings, the `lift`, `ergonomics` and `grasp`
+//!   blocks).
+//! - [`session`]: the posing [`Session`]: hot points and targets, dragging, look-at, the
+//!   per-frame warm time-boxed solve and the cold solve every face shares, analyses, undo
+//!   snapshots ([`history`]).
+//! - [`avatar`], [`skinning`], [`obj_avatar`]: the skinned avatar surface (procedural or an OBJ
+//!   human mesh bound to the skeleton).
+//! - [`export`]: glTF 2.0, BVH, glTF posture import; [`obj`], [`props`]: OBJ reading and the
+//!   shipped props; [`io`]: atomic writes.
+//! - [`standard_ik`]: the damped-least-squares IK shown beside the optimization-based one;
+//!   [`joint_groups`]: DOF grouped by anatomical joint; [`muscle_overlay`]: muscle activations
+//!   of a posture; [`camera`]: the orbit camera a scene file stores.
+//!
+//! It depends on no GUI or GPU crate (`scripts/check.sh` checks it).
+
+pub mod avatar;
+pub mod camera;
+pub mod error;
+pub mod export;
+pub mod history;
+pub mod io;
+pub mod joint_groups;
+pub mod muscle_overlay;
+pub mod obj;
+pub mod obj_avatar;
+pub mod props;
+pub mod scene;
+pub mod session;
+pub mod skinning;
+pub mod standard_ik;
+
+pub use error::StageError;
+pub use scene::Scene;
+pub use session::Session;
