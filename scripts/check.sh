@@ -29,6 +29,14 @@ if cargo tree -p skeleton -p optim -p muscle -p ergonomics -p stage -e normal --
   exit 1
 fi
 
+echo "== the CLI without the app (--no-default-features) has no GUI/GPU crate, and builds"
+if cargo tree -p mannequin --no-default-features -e normal --prefix none --locked \
+    | grep -E '^(wgpu|egui|eframe|winit|egui-wgpu|egui_kittest|viewer)[ -]'; then
+  echo "error: mannequin --no-default-features depends on a GUI or GPU crate" >&2
+  exit 1
+fi
+cargo check -p mannequin --no-default-features --bins --locked --quiet
+
 echo "== nothing reads outside the repository"
 if grep -rnE '\.\./shared|/work/shared|\.\./\.\./\.\./' --include='*.rs' --include='*.py' --include='*.sh' \
     --include='*.toml' --exclude=check.sh crates src tests scripts bench; then

@@ -185,8 +185,9 @@ enum Command {
         what: BenchCommand,
     },
     /// Render a scene offscreen to a PNG (same renderer as the app; no window needed).
+    #[cfg(feature = "gui")]
     Render {
-        /// Scene file (JSON; see the viewer crate's `scene` module for the format).
+        /// Scene file (JSON; see docs/scene-format.md).
         #[arg(
             required_unless_present = "default_scene",
             conflicts_with = "default_scene"
@@ -399,6 +400,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         bail!("--scene opens the app; subcommands take their scene file as an argument");
     }
     match cli.command {
+        #[cfg(feature = "gui")]
         None => {
             let mut options = viewer::AppOptions::from_env()?;
             if let Some(path) = cli.scene {
@@ -413,6 +415,12 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(viewer::run_app(options)?)
         }
+        #[cfg(not(feature = "gui"))]
+        None => bail!(
+            "this mannequin was built without the app (cargo feature `gui`); give a subcommand \
+             (mannequin --help)"
+        ),
+        #[cfg(feature = "gui")]
         Some(Command::Render {
             scene,
             default_scene,

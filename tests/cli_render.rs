@@ -1,5 +1,7 @@
 //! `mannequin render`: offscreen PNGs of scenes, and clear errors for bad input.
 
+#![cfg(feature = "gui")]
+
 use std::path::PathBuf;
 use std::process::Command;
 
