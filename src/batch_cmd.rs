@@ -8,16 +8,16 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
-use optim::ik::{ConstraintResidual, solve_posture};
 use optim::posture::MeasureValues;
-use optim::scene::{BodySpec, Scene};
-use optim::sqp::SqpOptions;
+use optim::scene::BodySpec;
 use serde::Serialize;
 use skeleton::Preset;
+use stage::Scene;
+use stage::session::TorqueForm;
 
 use crate::io::write_atomic;
 use crate::progress::Progress;
-use crate::solve_cmd::read_scene;
+use crate::solve_cmd::{ResidualOutput, read_scene, solve_scene};
 
 /// One case: a scene solved for a preset.
 #[derive(Debug, Clone, Serialize)]
@@ -36,8 +36,9 @@ pub struct CaseResult {
     pub objective: f64,
     /// Largest constraint violation.
     pub max_violation: f64,
-    /// Residual of every user constraint (targets, planes, orientations).
-    pub residuals: Vec<ConstraintResidual>,
+    /// Residual of every constraint (targets, the standing feet's floor rows, planes,
+    /// orientations, the balance's upper-back rows), as `solve` reports them.
+    pub residuals: Vec<ResidualOutput>,
     /// The measures at the solution.
     pub measures: MeasureValues,
     /// Why the case could not be solved (the scene does not fit this body).
@@ -51,32 +52,27 @@ fn solve_case(scene: &Scene, scene_name: &str, preset: Preset) -> CaseResult {
         status: "Error".into(),
         iterations: 0,
         solve_secs: 0.0,
-        objective: f64::NAN,
-        max_violation: f64::NAN,
+        objective: 0.0,
+        max_violation: 0.0,
         residuals: Vec::new(),
         measures: MeasureValues::default(),
         error: None,
     };
     let mut s = scene.clone();
-    s.anthropometry = BodySpec::Preset {
+    s.problem.anthropometry = BodySpec::Preset {
         preset: preset.name().to_owned(),
     };
-    let compiled = s
-        .build_model()
-        .map(std::sync::Arc::new)
-        .and_then(|m| s.compile(m));
-    match compiled {
-        Ok(c) => {
-            let (sol, _) = solve_posture(c.problem, &c.q0, SqpOptions::default());
-            case.status = format!("{:?}", sol.report.status);
-            case.iterations = sol.report.iterations;
-            case.solve_secs = sol.report.secs;
-            case.objective = sol.report.objective;
-            case.max_violation = sol.report.max_violation;
-            case.residuals = sol.residuals;
-            case.measures = sol.measures;
+    match solve_scene(&s, std::path::Path::new(scene_name), TorqueForm::Supported) {
+        Ok((r, _)) => {
+            case.status = r.status;
+            case.iterations = r.iterations;
+            case.solve_secs = r.solve_secs;
+            case.objective = r.objective;
+            case.max_violation = r.max_violation;
+            case.residuals = r.residuals;
+            case.measures = r.measures;
         }
-        Err(e) => case.error = Some(e.to_string()),
+        Err(e) => case.error = Some(format!("{e:#}")),
     }
     case
 }

@@ -49,6 +49,10 @@ enum Command {
         /// Save the posture (angles by DOF name) to this file.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Report the static torques of the body hanging from its pelvis instead of standing
+        /// on its pinned feet.
+        #[arg(long)]
+        hanging: bool,
     },
     /// Predict a motion by minimising metabolic energy (founding paper, dynamic motion
     /// prediction) and print the report; progress goes to stderr.
@@ -211,6 +215,9 @@ enum Command {
         /// Draw the scene's initial posture instead of solving it first.
         #[arg(long)]
         unsolved: bool,
+        /// Print the posture drawn and its static torques as JSON on stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// Ergonomic assessment of a scene's posture: RULA with its sub-scores, L4/L5
     /// compression and shear against the NIOSH limits, joint torques as a percentage of
@@ -429,9 +436,10 @@ fn dispatch(cli: Cli) -> Result<()> {
             height,
             unsolved,
             avatar,
+            json,
         }) => {
             let scene = match (scene, default_scene) {
-                (Some(path), false) => stage::Scene::load(&path)?,
+                (Some(path), false) => crate::solve_cmd::read_scene(&path)?,
                 (None, true) => stage::Scene::default_scene(),
                 _ => bail!("give a scene file or --default-scene"),
             };
@@ -456,6 +464,16 @@ fn dispatch(cli: Cli) -> Result<()> {
                 png.display(),
                 out.adapter
             );
+            if json {
+                let report = serde_json::json!({
+                    "png": png.display().to_string(),
+                    "adapter": out.adapter,
+                    "solve_status": out.solve.map(|s| s.status.label()),
+                    "posture": out.posture,
+                    "static_torques": out.static_torques,
+                });
+                outln!("{}", serde_json::to_string_pretty(&report)?);
+            }
             Ok(())
         }
         Some(Command::Model { body, json }) => {
@@ -549,9 +567,12 @@ fn dispatch(cli: Cli) -> Result<()> {
             png.as_deref(),
             json,
         ),
-        Some(Command::Solve { scene, json, out }) => {
-            crate::solve_cmd::run(&scene, json, out.as_deref())
-        }
+        Some(Command::Solve {
+            scene,
+            json,
+            out,
+            hanging,
+        }) => crate::solve_cmd::run(&scene, json, out.as_deref(), hanging),
         Some(Command::Grasp {
             scene,
             json,

@@ -2,8 +2,8 @@
 //! (RULA, L4/L5 compression and shear, strength percentages, the NIOSH lifting equation) and
 //! reach envelopes.
 //!
-//! A scene file may carry two optional blocks besides the `solve` format (both removed before
-//! the scene is read, so older files and readers are unaffected):
+//! A scene file may carry two optional blocks besides the `solve` format (kept by the scene
+//! reader, read by `ergo` and the app's panel):
 //! - `"ergonomics": { "rula": { ... } }`: [`ergonomics::RulaOptions`] (muscle use, static
 //!   load, supported arms and legs, thresholds);
 //! - `"lift": { "load_kg", "origin", "destination", "frequency_per_min", "duration",
@@ -16,25 +16,15 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use ergonomics::niosh::{LiftOutput, LiftSpec, lift_point_of_posture};
+use ergonomics::niosh::LiftOutput;
 use ergonomics::reach::{
     ReachEnvelope, ReachOptions, ReachProblem, Stance, reach_envelope, stance_anchor, translated,
 };
-use ergonomics::{AssessOptions, Assessment, Assessor, RulaOptions, Side};
-use optim::ik::solve_posture;
-use optim::sqp::SqpOptions;
-use serde::{Deserialize, Serialize};
-use serde_json::Value;
+use ergonomics::{Assessment, Side};
+use serde::Serialize;
 use skeleton::Model;
 
 use crate::io::write_atomic;
-
-/// The scene's `ergonomics` block.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct ErgoSpec {
-    rula: RulaOptions,
-}
 
 /// What `mannequin ergo --json` prints.
 #[derive(Debug, Serialize)]
@@ -43,60 +33,40 @@ pub struct ErgoOutput {
     pub posture: &'static str,
     /// Solver status when solved.
     pub solve_status: Option<String>,
-    /// RULA, L4/L5 loads, strength percentages.
+    /// RULA, L4/L5 loads, strength percentages, balance on the standing feet.
     #[serde(flatten)]
     pub assessment: Assessment,
     /// The lift task and its lifting-equation result, when the scene describes a lift.
     pub lift: Option<LiftOutput>,
 }
 
-/// Assesses a scene file.
+/// Assesses a scene file: its session's analyses of the solved (or, with `no_solve`, the
+/// initial) posture, the body standing on its pinned feet.
 pub fn assess(path: &Path, no_solve: bool) -> Result<ErgoOutput> {
-    let (scene, blocks) = read_scene_with_blocks(path)?;
-    let lift: Option<LiftSpec> = blocks
-        .lift
-        .map(serde_json::from_value)
-        .transpose()
-        .with_context(|| format!("in the lift block of {}", path.display()))?;
-    let ergo: ErgoSpec = blocks
-        .ergonomics
-        .map(serde_json::from_value)
-        .transpose()
-        .with_context(|| format!("in the ergonomics block of {}", path.display()))?
-        .unwrap_or_default();
-    let (model, compiled) = crate::solve_cmd::compile(&scene, path)?;
-    let loads = compiled.point_loads();
-    let (q, status) = if no_solve {
-        (compiled.q0.clone(), None)
+    let scene = crate::solve_cmd::read_scene(path)?;
+    let mut session = crate::solve_cmd::session(&scene, path)?;
+    let status = if no_solve {
+        None
     } else {
-        let (sol, _) = solve_posture(compiled.problem, &compiled.q0, SqpOptions::default());
-        (sol.q, Some(format!("{:?}", sol.report.status)))
+        let solved = session
+            .solve_cold()
+            .with_context(|| format!("solving scene {}", path.display()))?;
+        Some(match solved.report {
+            Some(r) => format!("{:?}", r.status),
+            None => format!("{:?}", solved.summary.status),
+        })
     };
-    let mut assessor = Assessor::new(&model, AssessOptions { rula: ergo.rula })?;
-    // A foot whose heel the scene pins stands on the floor: its heel and ball are supports
-    // (as in the app), so the legs carry the body.
-    let mut supports = Vec::new();
-    for side in ["l", "r"] {
-        let heel = format!("{side}_heel");
-        if scene
-            .targets
-            .iter()
-            .any(|t| t.at.point.as_deref() == Some(heel.as_str()))
-        {
-            for name in [heel.clone(), format!("{side}_ball")] {
-                let p = &model.points[model.point_index(&name)?];
-                supports.push(skeleton::support::Support {
-                    joint: p.joint,
-                    point_in_joint: p.point_in_joint,
-                });
-            }
-        }
-    }
-    assessor.set_supports(&supports);
-    let assessment = assessor.assess(&model, &q, &loads)?.clone();
-    let lift = match lift {
+    let a = &session.analyses;
+    let Some(assessment) = a.assessment.clone() else {
+        bail!(
+            "scene {}: the body lacks the joints the assessment reads",
+            path.display()
+        );
+    };
+    let lift = match &a.lift {
         None => None,
-        Some(l) => Some(l.evaluate(lift_point_of_posture(&model, assessor.data())?)?),
+        Some(Ok(l)) => Some(l.clone()),
+        Some(Err(e)) => bail!("in the lift block of {}: {e}", path.display()),
     };
     Ok(ErgoOutput {
         posture: if no_solve { "initial" } else { "solved" },
@@ -207,44 +177,16 @@ pub struct ReachArgs {
     pub floor_z: Option<f64>,
 }
 
-/// The `lift` and `ergonomics` blocks of a scene file, which only `ergo` reads.
-struct ErgoBlocks {
-    lift: Option<Value>,
-    ergonomics: Option<Value>,
-}
-
-/// Reads a scene file: the scene (the app's format, its posture problem) with the `lift` and
-/// `ergonomics` blocks set aside.
-fn read_scene_with_blocks(path: &Path) -> Result<(optim::scene::Scene, ErgoBlocks)> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read scene {}", path.display()))?;
-    let mut value: Value = serde_json::from_str(&text)
-        .with_context(|| format!("malformed scene {}", path.display()))?;
-    let Value::Object(map) = &mut value else {
-        bail!("scene {}: a scene is a JSON object", path.display());
-    };
-    let blocks = ErgoBlocks {
-        lift: map.remove("lift"),
-        ergonomics: map.remove("ergonomics"),
-    };
-    let scene = stage::Scene::from_json(&value.to_string(), path)
-        .with_context(|| format!("in scene {}", path.display()))?
-        .problem;
-    Ok((scene, blocks))
-}
-
-/// The obstacles of a scene file (its `ergonomics` and `lift` blocks set aside) and where the
-/// stance's support ([`stance_anchor`]) lies on the scene's avatar in its initial posture.
+/// The colliding shapes of a scene file and where the stance's support ([`stance_anchor`])
+/// lies on the scene's avatar in its initial posture.
 fn scene_obstacles(
     path: &Path,
     stance: Stance,
 ) -> Result<(Vec<optim::geometry::Obstacle>, glam::DVec3)> {
-    let (scene, _) = read_scene_with_blocks(path)?;
-    let (model, compiled) = crate::solve_cmd::compile(&scene, path)?;
-    let mut data = skeleton::Data::new(&model);
-    skeleton::kinematics::forward_kinematics(&model, &mut data, &compiled.q0)?;
-    let anchor = stance_anchor(&model, &data, stance)?;
-    Ok((scene.obstacles, anchor))
+    let scene = crate::solve_cmd::read_scene(path)?;
+    let session = crate::solve_cmd::session(&scene, path)?;
+    let anchor = stance_anchor(&session.model, &session.data, stance)?;
+    Ok((scene.obstacles(), anchor))
 }
 
 /// Runs `mannequin reach-envelope`.

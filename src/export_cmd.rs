@@ -9,7 +9,9 @@ use optim::motion::scene::MotionScene;
 use serde::Serialize;
 use stage::export::{ExportInput, MotionClip, bvh, gltf};
 
-use crate::solve_cmd::{SolveOutput, read_scene, solve};
+use stage::session::TorqueForm;
+
+use crate::solve_cmd::{SolveOutput, solve};
 
 /// Where to export: exactly one of the three.
 #[derive(Debug, Clone, Copy)]
@@ -57,35 +59,32 @@ pub fn run(scene_path: &Path, out: Outputs<'_>, json: bool) -> Result<()> {
     if given != 1 {
         bail!("give one of --glb, --gltf or --bvh");
     }
-    let scene = read_scene(scene_path)?;
-    let (report, model) = solve(scene_path)?;
-    let q: Vec<f64> = model
-        .dof_names
-        .iter()
-        .map(|n| report.posture.get(n).copied().unwrap_or(0.0))
-        .collect();
-    let extras = serde_json::json!({
-        "measures": report.measures,
-        "solve": {
-            "scene": scene_path.display().to_string(),
-            "status": report.status,
-            "iterations": report.iterations,
-            "objective": report.objective,
-            "max_violation": report.max_violation,
-            "solve_secs": report.solve_secs,
-            "residuals": report.residuals,
-        },
-        "static_torques_nm": report.static_torques_nm,
-        // RULA, L4/L5, strength (and NIOSH with a lift block), each with its source, as
-        // `mannequin ergo --json` prints them.
-        "ergonomics": crate::ergo_cmd::assess(scene_path, false)
-            .ok()
-            .and_then(|e| serde_json::to_value(e).ok()),
+    // One read, one solve: the session every face shares.
+    let (report, session) = solve(scene_path, TorqueForm::Supported)?;
+    let solve_json = serde_json::json!({
+        "scene": scene_path.display().to_string(),
+        "status": report.status,
+        "iterations": report.iterations,
+        "objective": report.objective,
+        "max_violation": report.max_violation,
+        "solve_secs": report.solve_secs,
+        "residuals": report.residuals,
     });
+    // Measures, static torques and support forces, RULA, L4/L5, strength and balance (each
+    // with its source, as `mannequin ergo --json` prints them), and the solve.
+    if let Some(Err(e)) = &session.analyses.lift {
+        bail!("the lift block of {}: {e}", scene_path.display());
+    }
+    let extras = stage::export::posture_extras(&session, Some(solve_json));
+    let obstacles: Vec<optim::geometry::Obstacle> = session
+        .objects
+        .iter()
+        .flat_map(|o| o.shapes.iter().cloned())
+        .collect();
     let input = ExportInput {
-        model: &model,
-        q: &q,
-        obstacles: &scene.obstacles,
+        model: &session.model,
+        q: &session.q,
+        obstacles: &obstacles,
         extras: &extras,
         motion: None,
         name: "mannequin posture",

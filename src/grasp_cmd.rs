@@ -101,7 +101,7 @@ pub fn load_obj(path: &Path) -> Result<TriMesh> {
 /// Runs the study of the scene at `path`; `diameter_mm` overrides a handle's diameter.
 pub fn study(path: &Path, diameter_mm: Option<f64>) -> Result<(GraspStudy, Vec<BodyGrasp>)> {
     let scene = crate::solve_cmd::read_scene(path)?;
-    let Some(mut study) = scene.grasp.clone() else {
+    let Some(mut study) = scene.problem.grasp.clone() else {
         bail!("scene {} has no \"grasp\" section", path.display());
     };
     if let Some(d) = diameter_mm {
@@ -128,6 +128,7 @@ pub fn study(path: &Path, diameter_mm: Option<f64>) -> Result<(GraspStudy, Vec<B
         let model = Arc::new(build_body(&a)?);
         // The scene's initial posture (neutral where it names none) with the hand open.
         let q = scene
+            .problem
             .compile(model.clone())
             .with_context(|| format!("in scene {}", path.display()))?
             .q0;

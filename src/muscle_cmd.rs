@@ -145,17 +145,12 @@ fn axes_report(model: &Model, pa: &PostureActivations) -> Vec<AxisOutput> {
 
 /// Activations for the solved posture of a scene file.
 pub fn scene_activations(path: &Path) -> Result<SceneMuscleOutput> {
-    let (report, model) = crate::solve_cmd::solve(path)?;
-    let q: Vec<f64> = model
-        .dof_names
-        .iter()
-        .map(|n| report.posture.get(n).copied().unwrap_or(0.0))
-        .collect();
-    let tau: Vec<f64> = model
-        .dof_names
-        .iter()
-        .map(|n| report.static_torques_nm.get(n).copied().unwrap_or(0.0))
-        .collect();
+    // The scene's solved posture and its static torques, the body standing on its pinned
+    // feet (the session every face shares).
+    let (report, session) = crate::solve_cmd::solve(path, stage::session::TorqueForm::Supported)?;
+    let model = session.model.clone();
+    let q = session.q.clone();
+    let tau = session.analyses.torques.clone();
     let mut pa = prepare(&model, |_| true)?;
     let status = pa.solve(&model, &q, &tau)?;
     let axes = axes_report(&model, &pa);

@@ -1,20 +1,40 @@
-//! `mannequin solve`: posture prediction for a scene file.
+//! `mannequin solve`: posture prediction for a scene file, through the engine's session (the
+//! same compiler and solve as `render`, the app and Python).
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use optim::ik::{ConstraintResidual, solve_posture};
 use optim::posture::MeasureValues;
-use optim::scene::Scene;
-use optim::sqp::SqpOptions;
 use serde::Serialize;
-use skeleton::kinematics::forward_kinematics;
-use skeleton::rnea::{PointLoad, static_torques};
-use skeleton::{Data, Model};
+use skeleton::JointKind;
+use stage::finite_or_zero as finite;
+use stage::session::{ColdSolve, TorqueForm};
+use stage::{Scene, Session};
 
 use crate::io::write_atomic;
+
+/// The residual of one constraint of the solved problem.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResidualOutput {
+    /// Index of the constraint in the problem (targets first, with their feet's rows).
+    pub constraint: usize,
+    /// `target`, `plane` or `axis`.
+    pub kind: &'static str,
+    /// What it constrains ("right hand", "left foot: medial sole on the floor", a plane).
+    pub label: String,
+    /// Distance from the target or plane (m), or angle from the direction (rad).
+    pub residual: f64,
+}
+
+/// A contact the body stands on and the force the floor applies there.
+#[derive(Debug, Clone, Serialize)]
+pub struct SupportOutput {
+    /// The body point (`l_heel`, `l_ball_medial`, ...).
+    pub point: String,
+    /// The force on the body (N, world x, y, z).
+    pub force_n: [f64; 3],
+}
 
 /// The solve report as printed with `--json`.
 #[derive(Debug, Serialize)]
@@ -33,13 +53,28 @@ pub struct SolveOutput {
     pub kkt_residual: f64,
     /// Solve time (s).
     pub solve_secs: f64,
-    /// Residual of every user constraint.
-    pub residuals: Vec<ConstraintResidual>,
+    /// Residual of every constraint: the targets, the standing feet's floor rows, the scene's
+    /// planes and orientations, the balance's upper-back rows.
+    pub residuals: Vec<ResidualOutput>,
     /// Joint angles by DOF name (rad; m for the root translations).
     pub posture: BTreeMap<String, f64>,
-    /// Static joint torques of the posture (gravity, loads and stiffness), by DOF name (N m).
+    /// How the static torques hold the body: `supported` (standing on the pinned feet) or
+    /// `hanging` (from the pelvis).
+    pub torques: &'static str,
+    /// Static joint torques of the posture (gravity, loads and stiffness) of the rotational
+    /// DOF, by name (N m). Standing, the root's are what the feet could not take.
     pub static_torques_nm: BTreeMap<String, f64>,
-    /// The balance constraint's state, when the scene has one (both heels pinned).
+    /// Static forces of the root's translational DOF (`pelvis_tx`, `pelvis_ty`, `pelvis_tz`),
+    /// by name (N): zero when the feet carry the body.
+    pub static_forces_n: BTreeMap<String, f64>,
+    /// The contacts the body stands on and the floor's force at each.
+    pub supports: Vec<SupportOutput>,
+    /// The sum of the support forces (N, world).
+    pub support_total_n: [f64; 3],
+    /// The weight of the body and the scene's loads, as a force (N, world): what the supports
+    /// must take.
+    pub weight_and_loads_n: [f64; 3],
+    /// The balance constraint's state, when the scene has one (a standing foot).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub balance: Option<BalanceOutput>,
 }
@@ -56,87 +91,125 @@ pub struct BalanceOutput {
     pub shrunk_by_m: f64,
 }
 
-/// Reads and parses a scene file, with the file name in every error. The app's scene files
-/// are the same format: their viewer-only keys (camera, props, display, app) are ignored.
+/// Reads and parses a scene file, with the file name in every error.
 pub fn read_scene(path: &Path) -> Result<Scene> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read scene {}", path.display()))?;
-    match stage::Scene::from_json(&text, path) {
-        Ok(s) => Ok(s.problem),
+    match Scene::load(path) {
+        Ok(s) => Ok(s),
         Err(stage::StageError::SceneParse { source, .. }) => Err(anyhow::anyhow!(
             "malformed scene: {source} (in scene {})",
+            path.display()
+        )),
+        Err(stage::StageError::SceneRead { source, .. }) => Err(anyhow::anyhow!(
+            "cannot read scene {}: {source}",
             path.display()
         )),
         Err(e) => Err(e).with_context(|| format!("in scene {}", path.display())),
     }
 }
 
-/// Static torques of posture `q` under the scene's loads.
-pub fn torques(model: &Model, q: &[f64], loads: &[PointLoad]) -> Result<Vec<f64>> {
-    let mut d = Data::new(model);
-    forward_kinematics(model, &mut d, q)?;
-    let mut tau = vec![0.0; model.nv()];
-    static_torques(model, &mut d, q, loads, &mut tau)?;
-    Ok(tau)
+/// The headless session of a scene (read from `path`, for the messages).
+pub fn session(scene: &Scene, path: &Path) -> Result<Session> {
+    Session::headless(scene).with_context(|| format!("in scene {}", path.display()))
 }
 
-/// The model of `scene` (read from `path`, for the messages) and the scene compiled on it.
-pub fn compile(scene: &Scene, path: &Path) -> Result<(Arc<Model>, optim::scene::CompiledScene)> {
-    let model = Arc::new(
-        scene
-            .build_model()
-            .with_context(|| format!("in scene {}", path.display()))?,
-    );
-    let compiled = scene
-        .compile(model.clone())
-        .with_context(|| format!("in scene {}", path.display()))?;
-    Ok((model, compiled))
-}
-
-/// Solves a scene file.
-pub fn solve(path: &Path) -> Result<(SolveOutput, Arc<Model>)> {
-    let scene = read_scene(path)?;
-    let (model, compiled) = compile(&scene, path)?;
-    let loads = compiled.point_loads();
-    let (sol, problem) = solve_posture(compiled.problem, &compiled.q0, SqpOptions::default());
-    let tau = torques(&model, &sol.q, &loads)?;
-    let balance = problem.balance.as_ref().map(|b| {
-        let cop = b.centre_of_pressure(&model, &problem.data);
-        BalanceOutput {
-            centre_of_pressure_m: cop.map(|c| c.to_array()),
-            margin_m: cop.map(|c| b.margin(&problem.data, c)),
-            shrunk_by_m: optim::posture::BALANCE_MARGIN_M,
+/// The report of a solved session.
+pub fn report(session: &Session, solve: &ColdSolve) -> SolveOutput {
+    let model = &*session.model;
+    let a = &session.analyses;
+    let mut static_torques_nm = BTreeMap::new();
+    let mut static_forces_n = BTreeMap::new();
+    for (i, name) in model.dof_names.iter().enumerate() {
+        let v = finite(a.torques[i]);
+        if model.kinds[i] == JointKind::Prismatic {
+            static_forces_n.insert(name.clone(), v);
+        } else {
+            static_torques_nm.insert(name.clone(), v);
         }
-    });
-    let by_name = |v: &[f64]| {
-        model
+    }
+    let supports: Vec<SupportOutput> = a
+        .supports
+        .iter()
+        .zip(&a.support_forces)
+        .map(|((_, name), f)| SupportOutput {
+            point: name.clone(),
+            force_n: f.to_array().map(finite),
+        })
+        .collect();
+    let total = a.support_forces.iter().copied().sum::<glam::DVec3>();
+    let weight = skeleton::GRAVITY * model.total_mass_kg()
+        + session
+            .loads
+            .iter()
+            .map(|l| l.force_in_world)
+            .sum::<glam::DVec3>();
+    SolveOutput {
+        status: match solve.report {
+            Some(r) => format!("{:?}", r.status),
+            None => format!("{:?}", solve.summary.status),
+        },
+        iterations: solve.summary.iterations,
+        objective: finite(solve.summary.objective),
+        measures: a.measures,
+        max_violation: finite(solve.summary.max_violation),
+        kkt_residual: finite(solve.report.map_or(0.0, |r| r.kkt_residual)),
+        solve_secs: solve.summary.secs,
+        residuals: session
+            .residuals
+            .iter()
+            .enumerate()
+            .map(|(k, r)| ResidualOutput {
+                constraint: k,
+                kind: r.kind,
+                label: session.row_label(r.row),
+                residual: finite(r.value),
+            })
+            .collect(),
+        posture: model
             .dof_names
             .iter()
             .cloned()
-            .zip(v.iter().copied())
-            .collect::<BTreeMap<_, _>>()
-    };
-    Ok((
-        SolveOutput {
-            status: format!("{:?}", sol.report.status),
-            iterations: sol.report.iterations,
-            objective: sol.report.objective,
-            measures: sol.measures,
-            max_violation: sol.report.max_violation,
-            kkt_residual: sol.report.kkt_residual,
-            solve_secs: sol.report.secs,
-            residuals: sol.residuals,
-            posture: by_name(&sol.q),
-            static_torques_nm: by_name(&tau),
-            balance,
+            .zip(session.q.iter().copied())
+            .collect(),
+        torques: match a.torque_form {
+            TorqueForm::Supported => "supported",
+            TorqueForm::Hanging => "hanging",
         },
-        model,
-    ))
+        static_torques_nm,
+        static_forces_n,
+        supports,
+        support_total_n: total.to_array().map(finite),
+        weight_and_loads_n: weight.to_array().map(finite),
+        balance: solve.balance.map(|b| BalanceOutput {
+            centre_of_pressure_m: b.centre_of_pressure_m.map(|c| c.map(finite)),
+            margin_m: b.margin_m.map(finite),
+            shrunk_by_m: b.shrunk_by_m,
+        }),
+    }
+}
+
+/// Solves a scene: its session's cold solve and the report.
+pub fn solve_scene(scene: &Scene, path: &Path, form: TorqueForm) -> Result<(SolveOutput, Session)> {
+    let mut s = session(scene, path)?;
+    s.analyses.torque_form = form;
+    let solved = s
+        .solve_cold()
+        .with_context(|| format!("solving scene {}", path.display()))?;
+    Ok((report(&s, &solved), s))
+}
+
+/// Solves a scene file.
+pub fn solve(path: &Path, form: TorqueForm) -> Result<(SolveOutput, Session)> {
+    solve_scene(&read_scene(path)?, path, form)
 }
 
 /// Runs `mannequin solve`.
-pub fn run(path: &Path, json: bool, out: Option<&Path>) -> Result<()> {
-    let (report, _) = solve(path)?;
+pub fn run(path: &Path, json: bool, out: Option<&Path>, hanging: bool) -> Result<()> {
+    let form = if hanging {
+        TorqueForm::Hanging
+    } else {
+        TorqueForm::Supported
+    };
+    let (report, _) = solve(path, form)?;
     if let Some(out) = out {
         let text = serde_json::to_string_pretty(&report.posture)?;
         write_atomic(out, text.as_bytes())
@@ -174,17 +247,41 @@ pub fn run(path: &Path, json: bool, out: Option<&Path>) -> Result<()> {
         }
         for r in &report.residuals {
             outln!(
-                "constraint {} ({}): residual {:.3e}",
+                "constraint {} ({}, {}): residual {:.3e}",
                 r.constraint,
                 r.kind,
+                r.label,
                 r.residual
             );
+        }
+        if report.supports.is_empty() {
+            outln!("the body hangs from its pelvis (no standing foot, or --hanging)");
+        } else {
+            let t = report.support_total_n;
+            outln!(
+                "the floor carries {:.1} N at {} contacts (body and loads weigh {:.1} N)",
+                t[2],
+                report.supports.len(),
+                -report.weight_and_loads_n[2]
+            );
+            for s in &report.supports {
+                outln!(
+                    "  {:24} {:8.1} {:8.1} {:8.1} N",
+                    s.point,
+                    s.force_n[0],
+                    s.force_n[1],
+                    s.force_n[2]
+                );
+            }
         }
         let mut top: Vec<(&String, &f64)> = report.static_torques_nm.iter().collect();
         top.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
         outln!("largest static torques:");
         for (name, t) in top.iter().take(8) {
             outln!("  {name:32} {t:9.2} N m");
+        }
+        for (name, f) in &report.static_forces_n {
+            outln!("  {name:32} {f:9.2} N");
         }
     }
     Ok(())

@@ -99,10 +99,7 @@ fn bad_scenes_are_clear_errors_and_leave_no_file() {
     let bad_s = bad.to_str().expect("utf-8 path");
     std::fs::write(&bad, "{\"posture\": {\"r_elbow_flexion\": }").expect("write");
     let e = render_fails(&[bad_s, "--png", png_s]);
-    assert!(
-        e.contains("not a valid scene") && e.contains("line 1"),
-        "{e}"
-    );
+    assert!(e.contains("malformed scene") && e.contains("line 1"), "{e}");
 
     std::fs::write(&bad, "{\"posture\": {\"r_elbw\": 1.0}}").expect("write");
     let e = render_fails(&[bad_s, "--png", png_s]);

@@ -37,10 +37,29 @@ fn solve_prints_report_posture_and_torques() {
         assert!(r["residual"].as_f64().expect("residual") < 1e-4);
     }
     assert!(v["posture"].as_object().expect("posture").len() >= 100);
-    let tau = v["static_torques_nm"].as_object().expect("torques");
-    // Standing with the feet pinned, gravity loads the vertical root DOF with the body weight.
+    // Standing on the pinned feet: the floor carries the body weight, the root holds nothing.
     let weight = 84.6 * 9.81;
-    assert!((tau["pelvis_tz"].as_f64().expect("tz") - weight).abs() < 1e-6 * weight);
+    assert_eq!(v["torques"], "supported");
+    let forces = v["static_forces_n"].as_object().expect("root forces");
+    assert!(forces["pelvis_tz"].as_f64().expect("tz").abs() < 1e-6 * weight);
+    let carried = v["support_total_n"][2].as_f64().expect("support");
+    assert!(
+        (carried - weight).abs() < 1e-6 * weight,
+        "{carried} N of {weight} N"
+    );
+    assert_eq!(v["supports"].as_array().expect("supports").len(), 6);
+    // Hanging from the pelvis instead, the vertical root DOF holds the body weight (in N).
+    let out = mannequin(&[
+        "solve",
+        &scene("reach-one-hand.json"),
+        "--json",
+        "--hanging",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["torques"], "hanging");
+    let tz = v["static_forces_n"]["pelvis_tz"].as_f64().expect("tz");
+    assert!((tz - weight).abs() < 1e-6 * weight, "{tz} N");
+    assert!(v["static_torques_nm"].get("pelvis_tz").is_none());
     let saved: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&pose).expect("pose file"))
             .expect("pose json");
@@ -151,15 +170,15 @@ fn an_impossible_balance_is_a_status_and_a_missing_foot_an_error() {
         hand > 0.1,
         "the hand reached 80 cm ahead with 100 kg: {hand}"
     );
-    // "balance": true without both heels pinned is an error, not a silent no-op.
-    let one = dir.join("one.json");
+    // "balance": true without a standing foot is an error, not a silent no-op.
+    let none = dir.join("none.json");
     std::fs::write(
-        &one,
-        r#"{ "targets": [ { "point": "l_heel", "pin": true } ], "balance": true }"#,
+        &none,
+        r#"{ "targets": [ { "point": "r_palm", "target": [0.4, -0.2, 1.0] } ], "balance": true }"#,
     )
     .expect("write");
-    let out = mannequin(&["solve", one.to_str().expect("utf8")]);
+    let out = mannequin(&["solve", none.to_str().expect("utf8")]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("both heels pinned"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("standing foot"));
     let _ = std::fs::remove_dir_all(&dir);
 }

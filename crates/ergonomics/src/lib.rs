@@ -77,8 +77,9 @@ pub struct AssessOptions {
     pub rula: RulaOptions,
 }
 
-/// Everything assessed about one posture.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// Everything assessed about one posture. Its `clone_from` reuses the strength rows' buffer,
+/// so that copying each frame's assessment allocates nothing.
+#[derive(Debug, PartialEq, Serialize)]
 pub struct Assessment {
     /// RULA, both sides.
     pub rula: RulaAssessment,
@@ -93,6 +94,28 @@ pub struct Assessment {
     /// Whether the supports ([`Assessor::set_supports`]) hold the posture by pushing on the
     /// floor; `None` with fewer than three supports not on a line.
     pub balance: Option<SupportBalance>,
+}
+
+impl Clone for Assessment {
+    fn clone(&self) -> Self {
+        Assessment {
+            rula: self.rula,
+            lumbar: self.lumbar,
+            strength: self.strength.clone(),
+            limiting_joint: self.limiting_joint,
+            strength_no_data: self.strength_no_data,
+            balance: self.balance,
+        }
+    }
+
+    fn clone_from(&mut self, source: &Self) {
+        self.rula = source.rula;
+        self.lumbar = source.lumbar;
+        self.strength.clone_from(&source.strength);
+        self.limiting_joint = source.limiting_joint;
+        self.strength_no_data = source.strength_no_data;
+        self.balance = source.balance;
+    }
 }
 
 /// How the floor holds a posture on its supports (the heels and balls of the feet): the
@@ -267,8 +290,64 @@ impl Assessor {
             &mut self.support_forces,
             &mut self.tau,
         )?;
+        let n = self.supports.len();
+        let forces = self.support_forces;
+        self.score(model, None, q, loads, None, &forces[..n]);
+        Ok(&self.out)
+    }
+
+    /// Assesses the posture whose forward kinematics and static pass `data` already holds
+    /// (the caller's one pass: `skeleton::support::supported_static_torques` on the supports
+    /// of [`Assessor::set_supports`], or `skeleton::rnea::static_torques` with none), `tau`
+    /// being that pass's joint torques and `support_forces` its forces (one per support).
+    /// Nothing is computed twice; allocates nothing.
+    ///
+    /// Errors: as [`Assessor::assess`], and a `data`, `tau` or `support_forces` of the wrong
+    /// size.
+    pub fn assess_posed(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        q: &[f64],
+        loads: &[PointLoad],
+        tau: &[f64],
+        support_forces: &[glam::DVec3],
+    ) -> Result<&Assessment, ErgoError> {
+        if q.iter().any(|v| !v.is_finite()) || q.len() != model.nv() {
+            return Err(ErgoError::Invalid(
+                "posture has non-finite values or the wrong length".into(),
+            ));
+        }
+        if loads.iter().any(|l| !l.force_in_world.is_finite()) {
+            return Err(ErgoError::Invalid("a load force is not finite".into()));
+        }
+        if tau.len() != model.nv()
+            || data.world_from_joint.len() != model.nv()
+            || support_forces.len() != self.supports.len()
+        {
+            return Err(ErgoError::Invalid(
+                "the posed data, torques or support forces do not fit the model".into(),
+            ));
+        }
+        self.score(model, Some(data), q, loads, Some(tau), support_forces);
+        Ok(&self.out)
+    }
+
+    /// Scores the posture in `data` (this assessor's own when `None`) with torques `tau`
+    /// (its own when `None`) into `self.out`.
+    fn score(
+        &mut self,
+        model: &Model,
+        data: Option<&Data>,
+        q: &[f64],
+        loads: &[PointLoad],
+        tau: Option<&[f64]>,
+        support_forces: &[glam::DVec3],
+    ) {
+        let data = data.unwrap_or(&self.data);
+        let tau = tau.unwrap_or(&self.tau);
         // Lumbar from the transmitted force and moment the static pass leaves in Data.
-        self.out.lumbar = lumbar::after_static_pass(model, &self.data, &self.lumbar);
+        self.out.lumbar = lumbar::after_static_pass(model, data, &self.lumbar);
         // RULA, both sides.
         let o = &self.options.rula;
         let mut sides = [rula::RulaSide::default(); 2];
@@ -279,7 +358,7 @@ impl Assessor {
                 .filter(|l| model.is_ancestor_or_self(root, l.joint))
                 .map(|l| (-l.force_in_world.z).max(0.0) / GRAVITY_MPS2)
                 .sum();
-            let angles = rula::RulaAngles::measure(model, &self.data, q, &self.rula, side);
+            let angles = rula::RulaAngles::measure(model, data, q, &self.rula, side);
             sides[side.index()] = rula::RulaSide {
                 side,
                 angles,
@@ -295,7 +374,7 @@ impl Assessor {
             source: rula::SOURCE,
         };
         // Strength.
-        self.strength.evaluate(q, &self.tau, &mut self.out.strength);
+        self.strength.evaluate(q, tau, &mut self.out.strength);
         self.out.limiting_joint = self
             .out
             .strength
@@ -311,10 +390,10 @@ impl Assessor {
         let mut points = [glam::DVec3::ZERO; MAX_SUPPORTS];
         let n = self.supports.len();
         for (p, s) in points.iter_mut().zip(&self.supports) {
-            *p = self.data.world_from_joint[s.joint].transform_point3(s.point_in_joint);
+            *p = data.world_from_joint[s.joint].transform_point3(s.point_in_joint);
         }
-        self.out.balance = support_balance(&points[..n], &self.support_forces[..n]);
-        Ok(&self.out)
+        self.out.balance =
+            support_balance(&points[..n], &support_forces[..n.min(support_forces.len())]);
     }
 
     /// The points the body stands on (heels and balls of the feet on the floor, ...): the

@@ -188,9 +188,8 @@ impl ReachProblem {
         };
         let mut scene = Scene {
             frozen: vec!["hands".to_owned()],
+            // No balance (see the module documentation): optim's compile adds none.
             obstacles: options.obstacles.clone(),
-            // See the module documentation.
-            balance: Some(false),
             ..Scene::default()
         };
         match options.stance {

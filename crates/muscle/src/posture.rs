@@ -129,4 +129,33 @@ impl PostureActivations {
         }
         Ok(self.solver.solve(&self.arms.coefficients, &self.torques_nm))
     }
+
+    /// [`PostureActivations::solve`] for the posture whose forward kinematics `data` already
+    /// holds (the caller's one pass, e.g. the posing session's): no kinematics of its own.
+    ///
+    /// Errors: a `data` or `torques_nm` not of `model`'s size.
+    pub fn solve_posed(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        torques_nm: &[f64],
+    ) -> Result<ActivationStatus, MuscleError> {
+        for (what, got) in [
+            ("torques_nm", torques_nm.len()),
+            ("data", data.world_from_joint.len()),
+        ] {
+            if got != model.nv() {
+                return Err(MuscleError::DimensionMismatch {
+                    what,
+                    got,
+                    expected: model.nv(),
+                });
+            }
+        }
+        self.arms.update(&self.set, data);
+        for (t, &j) in self.torques_nm.iter_mut().zip(self.arms.dofs()) {
+            *t = torques_nm[j];
+        }
+        Ok(self.solver.solve(&self.arms.coefficients, &self.torques_nm))
+    }
 }

@@ -4,9 +4,9 @@
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
-/// An obstacle of the environment, in the world frame.
+/// An obstacle of the environment, in the world frame. In JSON a misspelt field is an error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "shape", rename_all = "snake_case")]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Obstacle {
     /// A ball.
     Sphere {
@@ -42,8 +42,10 @@ fn identity() -> DMat3 {
     DMat3::IDENTITY
 }
 
-/// A triangle mesh with its bounding box.
+/// A triangle mesh with its bounding box. Read from JSON (`vertices`, `triangles` and,
+/// optionally, `bounds`, which is recomputed) through [`TriMesh::new`]'s checks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "TriMeshJson")]
 pub struct TriMesh {
     /// Vertices (m).
     pub vertices: Vec<DVec3>,
@@ -51,6 +53,31 @@ pub struct TriMesh {
     pub triangles: Vec<[u32; 3]>,
     /// Axis-aligned bounds (min, max).
     pub bounds: (DVec3, DVec3),
+}
+
+/// The JSON form of a [`TriMesh`], checked by [`TriMesh::new`] on reading.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TriMeshJson {
+    vertices: Vec<DVec3>,
+    triangles: Vec<[u32; 3]>,
+    #[serde(default)]
+    #[allow(dead_code)]
+    bounds: Option<(DVec3, DVec3)>,
+}
+
+impl TryFrom<TriMeshJson> for TriMesh {
+    type Error = String;
+
+    fn try_from(m: TriMeshJson) -> Result<TriMesh, String> {
+        let (nv, nt) = (m.vertices.len(), m.triangles.len());
+        TriMesh::new(m.vertices, m.triangles).ok_or_else(|| {
+            format!(
+                "a mesh needs at least one vertex, finite vertices and every index below the \
+                 vertex count ({nv} vertices, {nt} triangles)"
+            )
+        })
+    }
 }
 
 impl TriMesh {

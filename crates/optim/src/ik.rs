@@ -390,48 +390,64 @@ pub struct ConstraintResidual {
     pub residual: f64,
 }
 
+/// How far the posture held in `data` (after forward kinematics) is from meeting `c`: the
+/// distance to a target (m), the signed distance outside a plane's feasible side (m, positive =
+/// violated), or the angle of an axis from its direction (rad). Allocates nothing.
+pub fn constraint_residual(c: &PostureConstraint, data: &Data) -> f64 {
+    let at = |p: &PointRef| {
+        data.world_from_joint
+            .get(p.joint)
+            .map_or(DVec3::splat(f64::NAN), |t| {
+                t.transform_point3(p.point_in_joint)
+            })
+    };
+    match c {
+        PostureConstraint::Target { point, target, .. } => at(point).distance(*target),
+        PostureConstraint::Plane {
+            point,
+            normal,
+            offset,
+            side,
+        } => {
+            let v = normal.dot(at(point)) - offset;
+            match side {
+                PlaneSide::On => v.abs(),
+                PlaneSide::Above => (-v).max(0.0),
+            }
+        }
+        PostureConstraint::Axis {
+            joint,
+            axis_in_joint,
+            direction,
+        } => match data.world_from_joint.get(*joint) {
+            Some(t) => (t.matrix3 * *axis_in_joint)
+                .dot(*direction)
+                .clamp(-1.0, 1.0)
+                .acos(),
+            None => f64::NAN,
+        },
+    }
+}
+
+/// The kind of a constraint as the residual lists name it: `target`, `plane` or `axis`.
+pub fn constraint_kind(c: &PostureConstraint) -> &'static str {
+    match c {
+        PostureConstraint::Target { .. } => "target",
+        PostureConstraint::Plane { .. } => "plane",
+        PostureConstraint::Axis { .. } => "axis",
+    }
+}
+
 /// The residual of every user constraint at the posture held in `problem.data` (after FK).
 pub fn constraint_residuals(problem: &PostureProblem) -> Vec<ConstraintResidual> {
-    let d = &problem.data;
-    let at = |p: &PointRef| d.world_from_joint[p.joint].transform_point3(p.point_in_joint);
     problem
         .constraints
         .iter()
         .enumerate()
-        .map(|(k, c)| match c {
-            PostureConstraint::Target { point, target, .. } => ConstraintResidual {
-                constraint: k,
-                kind: "target".into(),
-                residual: at(point).distance(*target),
-            },
-            PostureConstraint::Plane {
-                point,
-                normal,
-                offset,
-                side,
-            } => {
-                let v = normal.dot(at(point)) - offset;
-                ConstraintResidual {
-                    constraint: k,
-                    kind: "plane".into(),
-                    residual: match side {
-                        PlaneSide::On => v.abs(),
-                        PlaneSide::Above => (-v).max(0.0),
-                    },
-                }
-            }
-            PostureConstraint::Axis {
-                joint,
-                axis_in_joint,
-                direction,
-            } => {
-                let a = d.world_from_joint[*joint].matrix3 * *axis_in_joint;
-                ConstraintResidual {
-                    constraint: k,
-                    kind: "axis".into(),
-                    residual: a.dot(*direction).clamp(-1.0, 1.0).acos(),
-                }
-            }
+        .map(|(k, c)| ConstraintResidual {
+            constraint: k,
+            kind: constraint_kind(c).into(),
+            residual: constraint_residual(c, &problem.data),
         })
         .collect()
 }

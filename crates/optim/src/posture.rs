@@ -374,9 +374,10 @@ fn convex_hull(pts: &[DVec3]) -> Vec<usize> {
     hull
 }
 
-/// Weights of the performance measures in the objective; a zero weight switches a measure off.
+/// Weights of the performance measures in the objective; a zero weight switches a measure off
+/// (in a scene's `objectives`; a misspelt field is an error).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct MeasureWeights {
     /// Range-normalized joint displacement from neutral ([`measures::joint_displacement`]).
     pub joint_displacement: f64,
@@ -402,9 +403,9 @@ impl Default for MeasureWeights {
     }
 }
 
-/// Options of the posture problem.
+/// Options of the posture problem (in a scene's `options`; a misspelt field is an error).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct PostureOptions {
     /// Enforce the joint ranges (advanced IK); when false only a wide sanity box remains.
     pub joint_ranges: bool,
@@ -446,6 +447,76 @@ pub struct MeasureValues {
     pub gaze_angle_rad: f64,
     /// Head tilt (sine of the roll of the head).
     pub head_tilt: f64,
+}
+
+/// Every performance measure of a posture whose forward kinematics is already in a [`Data`]
+/// (the values [`PostureProblem::evaluate`] records, with every measure's unit weight, the
+/// root DOF weighing nothing): for faces that read the measures of the posture they show
+/// without a solve's own forward kinematics. Allocates nothing after [`MeasureEvaluator::new`].
+#[derive(Debug, Clone)]
+pub struct MeasureEvaluator {
+    dof_weights: Vec<f64>,
+    gaze: Option<Gaze>,
+    v_neutral_j: f64,
+    grad: Vec<f64>,
+    vision_scratch: VisionScratch,
+}
+
+impl MeasureEvaluator {
+    /// The evaluator of `model`'s measures.
+    pub fn new(model: &Model) -> MeasureEvaluator {
+        let n = model.nv();
+        let mut data = Data::new(model);
+        let _ = forward_kinematics(model, &mut data, &model.neutral);
+        MeasureEvaluator {
+            dof_weights: (0..n)
+                .map(|i| if is_root_dof(model, i) { 0.0 } else { 1.0 })
+                .collect(),
+            gaze: Gaze::of_body(model),
+            v_neutral_j: potential_energy(model, &data),
+            grad: vec![0.0; n],
+            vision_scratch: VisionScratch::new(n),
+        }
+    }
+
+    /// The measures at posture `q` (length `nv`), `data` holding its forward kinematics;
+    /// the acuity of `look_at` (1 without one). A `q` of the wrong length gives the default
+    /// values.
+    pub fn evaluate(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        q: &[f64],
+        look_at: Option<DVec3>,
+    ) -> MeasureValues {
+        let mut mv = MeasureValues {
+            visual_acuity: 1.0,
+            ..MeasureValues::default()
+        };
+        if q.len() != model.nv() || self.grad.len() != model.nv() {
+            return mv;
+        }
+        let g = &mut self.grad;
+        mv.joint_displacement = measures::joint_displacement(model, q, &self.dof_weights, 0.0, g);
+        mv.discomfort = measures::discomfort(model, q, &self.dof_weights, 0.0, g);
+        mv.delta_potential_energy_j = potential_energy(model, data) - self.v_neutral_j;
+        if let (Some(target), Some(gaze)) = (look_at, self.gaze.as_ref()) {
+            let v = measures::vision(
+                model,
+                data,
+                gaze,
+                target,
+                1.0,
+                0.0,
+                &mut self.vision_scratch,
+                g,
+            );
+            mv.visual_acuity = v.acuity;
+            mv.gaze_angle_rad = v.angle_rad;
+            mv.head_tilt = v.head_tilt;
+        }
+        mv
+    }
 }
 
 /// A constraint row kind, for reporting residuals.

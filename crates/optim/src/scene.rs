@@ -17,13 +17,14 @@
 //! }
 //! ```
 //!
-//! A scene that pins both heels stands on its feet: the centre of pressure of the body weight
-//! and the loads is kept inside the heels' and balls' hull (`"balance"`, on by default then;
-//! see [`Scene::balance`]).
+//! How a body stands on its pinned feet (floor, balance, supports) is the scene compiler's of
+//! the `stage` crate, which every face uses; [`Scene::compile`] compiles the problem without
+//! it.
 //!
 //! A body point is either a named point (`"point": "r_palm"`) or a segment and an offset in the
 //! segment's frame (`"segment": "r_hand", "offset": [0, 0, -0.05]`). A target with
-//! `"pin": true` and no `"target"` holds the point where it is in the initial posture.
+//! `"pin": true` and no `"target"` holds the point where it is in the initial posture; with
+//! both, the point is held at the target as firmly.
 
 use std::collections::BTreeMap;
 
@@ -157,8 +158,10 @@ pub struct TargetSpec {
     /// Target position in the world (m); omit with `pin` to hold the current position.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target: Option<DVec3>,
-    /// Hold the point where it is in the initial posture.
-    #[serde(default)]
+    /// A hard target (kept at the expense of the soft ones when not all can be met): at
+    /// `target`, or without one where the point is in the initial posture. Without it the
+    /// target is soft.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub pin: bool,
 }
 
@@ -257,14 +260,6 @@ pub struct Scene {
     pub obstacles: Vec<Obstacle>,
     /// External loads (for the static joint torques).
     pub loads: Vec<LoadSpec>,
-    /// Static balance on the feet ([`crate::posture::Balance`]): the centre of pressure of the
-    /// body weight and the loads kept inside the convex hull of the heels and balls of the
-    /// feet whose heels the scene pins (`"point": "l_heel"` / `"r_heel"` targets with
-    /// `"pin": true`), shrunk by [`crate::posture::BALANCE_MARGIN_M`]; the polygon moves with
-    /// the feet (a foot turning about its pinned heel). Omitted: on when both heels are pinned; `false` turns it
-    /// off; `true` asks for it and is an error when no two pinned feet give a polygon.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub balance: Option<bool>,
     /// A grasp study (`mannequin grasp`; [`crate::grasp::GraspStudy`]); posture solves
     /// ignore it.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -323,8 +318,10 @@ impl Scene {
         )?)
     }
 
-    /// Compiles the scene onto `model` (which must be the one from [`Scene::build_model`] or
-    /// another model with the same names).
+    /// Compiles the scene's constraints, objectives, frozen DOF, obstacles and loads onto
+    /// `model` (which must be the one from [`Scene::build_model`] or another model with the
+    /// same names), without a stance: the `stage` crate's compiler adds the feet's floor,
+    /// balance and supports.
     pub fn compile(&self, model: std::sync::Arc<Model>) -> Result<CompiledScene, SceneError> {
         let m = &*model;
         let mut q0 = m.neutral.clone();
@@ -343,13 +340,13 @@ impl Scene {
         for t in &self.targets {
             let point = t.at.resolve(m)?;
             let target = match (t.target, t.pin) {
-                (Some(x), false) => finite(x, "a target")?,
+                (Some(x), _) => finite(x, "a target")?,
                 (None, true) => {
                     data.world_from_joint[point.joint].transform_point3(point.point_in_joint)
                 }
-                _ => {
+                (None, false) => {
                     return Err(SceneError::Invalid(
-                        "a target needs either \"target\" or \"pin\": true".into(),
+                        "a target needs \"target\", \"pin\": true or both".into(),
                     ));
                 }
             };
@@ -419,32 +416,6 @@ impl Scene {
         let mut loads = Vec::new();
         for l in &self.loads {
             loads.push((l.at.resolve(m)?, l.force_n()?));
-        }
-        if self.balance != Some(false) {
-            let mut supports = Vec::new();
-            for side in ["l", "r"] {
-                let heel = format!("{side}_heel");
-                let pinned = self
-                    .targets
-                    .iter()
-                    .any(|t| t.pin && t.at.point.as_deref() == Some(heel.as_str()));
-                if pinned {
-                    for name in [heel.clone(), format!("{side}_ball")] {
-                        supports.push(PointRef::named(m, &name)?);
-                    }
-                }
-            }
-            problem.balance = crate::posture::Balance::on_supports(
-                &data,
-                &supports,
-                crate::posture::BALANCE_MARGIN_M,
-                loads.clone(),
-            );
-            if self.balance == Some(true) && problem.balance.is_none() {
-                return Err(SceneError::Invalid(
-                    "\"balance\": true needs both heels pinned (\"l_heel\" and \"r_heel\" targets with \"pin\": true)".into(),
-                ));
-            }
         }
         problem.prepare(&q0)?;
         Ok(CompiledScene { problem, q0, loads })

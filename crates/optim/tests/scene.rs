@@ -1,5 +1,5 @@
-//! Scene files: every example in assets/scenes (posture scenes, and motion scenes, which have a
-//! `duration_s`) parses and compiles; bad scenes are clear errors.
+//! The posture problem's part of a scene and motion scenes: every motion scene in
+//! assets/scenes (they have a `duration_s`) parses and compiles; bad scenes are clear errors.
 
 use std::sync::Arc;
 
@@ -10,28 +10,21 @@ fn scenes_dir() -> std::path::PathBuf {
 }
 
 #[test]
-fn example_scenes_compile() {
+fn example_motion_scenes_compile() {
+    // Posture scenes are read by the engine's one scene reader (`stage::Scene`), which
+    // resolves their objects (OBJ files); its tests read every one of them.
     let mut count = 0;
     for entry in std::fs::read_dir(scenes_dir()).expect("assets/scenes") {
         let path = entry.expect("entry").path();
         if path.extension().is_some_and(|e| e == "json") {
             let text = std::fs::read_to_string(&path).expect("read");
             if text.contains("\"duration_s\"") {
-                // A motion scene (optim::motion::scene), e.g. lift-9kg.json.
                 optim::motion::scene::MotionScene::from_json(&text)
                     .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
                     .compile()
                     .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
                 count += 1;
-                continue;
             }
-            let scene =
-                Scene::from_json(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            let model = Arc::new(scene.build_model().expect("model"));
-            scene
-                .compile(model)
-                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            count += 1;
         }
     }
     assert!(count >= 1);

@@ -1040,6 +1040,17 @@ impl<'a> BodyBuilder<'a> {
         let mtp = pt(-0.03 + 0.72 * frac::FOOT_LENGTH, 0.012);
         self.b.add_point(&format!("{side}_heel"), a2, heel);
         self.b.add_point(&format!("{side}_ball"), a2, mtp);
+        // The sole under the heads of the first (medial) and fifth (lateral) metatarsals, on the
+        // floor at q = 0, 0.4 of the foot breadth to either side of the foot's axis: with the
+        // heel, the contact triangle of a foot standing on the floor (project choice: the
+        // breadth is Drillis & Contini's, the 0.4 keeps the points inside the forefoot sphere).
+        let sole_x = -0.03 + 0.72 * frac::FOOT_LENGTH;
+        let half = 0.4 * frac::FOOT_WIDTH;
+        let sole = |dy: f64| side_point(DVec3::new(sole_x, y + dy, 0.0) * h, s);
+        self.b
+            .add_point(&format!("{side}_ball_medial"), a2, sole(-half));
+        self.b
+            .add_point(&format!("{side}_ball_lateral"), a2, sole(half));
         // Toes at the metatarsophalangeal joint (Merck toe MTP: flexion 30, extension 80).
         let t1 = self.dof(
             format!("{side}_toe_flexion"),

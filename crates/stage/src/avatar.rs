@@ -80,7 +80,7 @@ pub struct MeshPart {
 
 /// The avatar surface in its bind pose (the model's zero posture, world frame, metres), with
 /// per-vertex skinning weights. Built once per model by [`build_avatar`].
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct AvatarMesh {
     /// Bind-pose vertex positions (world, m).
     pub positions: Vec<Vec3>,

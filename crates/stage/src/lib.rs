@@ -11,6 +11,7 @@
 //!   human mesh bound to the skeleton).
 //! - [`export`]: glTF 2.0, BVH, glTF posture import; [`obj`], [`props`]: OBJ reading and the
 //!   shipped props; [`io`]: atomic writes.
+//! - [`stance`]: the one rule for the feet that carry the body (floor, balance, supports).
 //! - [`standard_ik`]: the damped-least-squares IK shown beside the optimization-based one;
 //!   [`joint_groups`]: DOF grouped by anatomical joint; [`muscle_overlay`]: muscle activations
 //!   of a posture; [`camera`]: the orbit camera a scene file stores.
@@ -31,8 +32,15 @@ pub mod props;
 pub mod scene;
 pub mod session;
 pub mod skinning;
+pub mod stance;
 pub mod standard_ik;
 
 pub use error::StageError;
 pub use scene::Scene;
 pub use session::Session;
+
+/// `v`, or 0 where it is not finite: for reports that must not carry `null` for a number
+/// (their status says what went wrong).
+pub fn finite_or_zero(v: f64) -> f64 {
+    if v.is_finite() { v } else { 0.0 }
+}

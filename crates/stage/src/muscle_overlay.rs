@@ -34,6 +34,19 @@ impl MuscleOverlay {
             .problem
             .solve(model, q, torques_nm)
             .unwrap_or(ActivationStatus::InvalidInput);
+        self.collect_over_capacity();
+    }
+
+    /// [`MuscleOverlay::update`] for the posture whose forward kinematics `data` holds.
+    pub fn update_posed(&mut self, model: &Model, data: &Data, torques_nm: &[f64]) {
+        self.status = self
+            .problem
+            .solve_posed(model, data, torques_nm)
+            .unwrap_or(ActivationStatus::InvalidInput);
+        self.collect_over_capacity();
+    }
+
+    fn collect_over_capacity(&mut self) {
         self.over_capacity.clear();
         let r = &self.problem.solver.residuals_nm;
         for (k, &j) in self.problem.dofs().iter().enumerate() {
@@ -114,12 +127,12 @@ mod tests {
             r#"{"anthropometry": {"preset": "P50M"},
                 "initial_posture": {"r_elbow_flexion": 1.57, "l_elbow_flexion": 1.57},
                 "loads": [{"point": "r_palm", "mass_kg": 5.0}]}"#,
-            std::path::Path::new("."),
+            None,
         )
         .expect("scene");
         let mut w = Session::from_scene(&scene).expect("world");
         w.set_muscles_shown(true);
-        let m = w.muscles.as_ref().expect("muscles on the body");
+        let m = w.analyses.muscles.as_ref().expect("muscles on the body");
         assert!(m.len() > 200, "{} muscle lines", m.len());
         let group = |side: &str| -> f64 {
             (0..m.len())

@@ -123,11 +123,11 @@ pub fn merge_objects<'a>(objects: impl IntoIterator<Item = &'a ObjObject>) -> Ob
     }
 }
 
-/// The path as given, or, when it is relative and does not exist, relative to `base` (the
-/// folder of the scene file that names it).
+/// A relative path taken relative to `base` (the folder of the scene file that names it); an
+/// absolute path, or any path without a base (relative to the working folder), as given.
 pub fn resolve_path(path: &Path, base: Option<&Path>) -> PathBuf {
     match base {
-        Some(b) if path.is_relative() && !path.exists() => b.join(path),
+        Some(b) if path.is_relative() => b.join(path),
         _ => path.to_path_buf(),
     }
 }

@@ -12,11 +12,11 @@
 //!                  "position": [-0.25, 0, 0], "rotation_deg": [0, 0, 0], "scale": 1 } ]
 //! ```
 //!
-//! A relative path that does not exist from the working folder is taken relative to the
-//! scene file's folder. On reading, every object (`o`/`g`) of the file becomes one
-//! triangle-mesh obstacle ([`optim::geometry::Obstacle::Mesh`]; the signed distance of a
-//! mesh is right for a closed mesh, so each object should be closed), which `mannequin solve`
-//! and the app avoid and the app draws; a scene saved by the app stores those meshes inline.
+//! A relative path is taken relative to the scene file's folder. On reading, every object
+//! (`o`/`g`) of the file becomes one triangle-mesh obstacle
+//! ([`optim::geometry::Obstacle::Mesh`]; the signed distance of a mesh is right for a closed
+//! mesh, so each object should be closed), which every face avoids and the app draws; the
+//! scene writes the object back as its path ([`crate::scene::SceneObject`]).
 //! A missing or unreadable file is an error naming the file.
 
 use std::fmt::Write as _;
@@ -25,7 +25,6 @@ use std::path::Path;
 use glam::{DMat3, DVec3, Vec3};
 use optim::geometry::{Obstacle, TriMesh};
 use serde::{Deserialize, Serialize};
-use serde_json::{Map, Value};
 
 use crate::error::StageError;
 use crate::obj::{load_obj_objects, resolve_path};
@@ -104,43 +103,6 @@ impl ObjProp {
         }
         Ok(out)
     }
-}
-
-/// Replaces every `"shape": "obj"` entry of a scene's `obstacles` array by the mesh
-/// obstacles of its file (see the module docs). `origin` is the scene file.
-pub fn expand_obj_obstacles(map: &mut Map<String, Value>, origin: &Path) -> Result<(), StageError> {
-    let Some(Value::Array(list)) = map.get_mut("obstacles") else {
-        return Ok(());
-    };
-    if !list
-        .iter()
-        .any(|o| o.get("shape").and_then(Value::as_str) == Some("obj"))
-    {
-        return Ok(());
-    }
-    let base = origin.parent();
-    let mut out = Vec::with_capacity(list.len());
-    for o in list.drain(..) {
-        let Value::Object(mut fields) = o else {
-            out.push(o);
-            continue;
-        };
-        if fields.get("shape").and_then(Value::as_str) != Some("obj") {
-            out.push(Value::Object(fields));
-            continue;
-        }
-        fields.remove("shape");
-        let prop: ObjProp = serde_json::from_value(Value::Object(fields)).map_err(|e| {
-            StageError::InvalidScene(format!("{}: obj obstacle: {e}", origin.display()))
-        })?;
-        for mesh in prop.load(base)? {
-            out.push(serde_json::to_value(&mesh).map_err(|e| {
-                StageError::InvalidScene(format!("{}: obj obstacle: {e}", origin.display()))
-            })?);
-        }
-    }
-    *list = out;
-    Ok(())
 }
 
 /// A closed triangle mesh being built from primitives (metres, counter-clockwise outward).
@@ -546,38 +508,35 @@ mod tests {
     #[test]
     fn obj_obstacles_expand_to_placed_meshes_and_bad_paths_are_errors() {
         let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/x.json");
-        let mut map: Map<String, Value> = serde_json::from_str(
+        let read = |text: &str| crate::scene::Scene::from_json(text, Some(&scene));
+        let s = read(
             r#"{"obstacles": [{"shape": "sphere", "center": [0, 0, 3], "radius": 0.1},
                 {"shape": "obj", "path": "../props/joystick.obj", "position": [1, 2, 0.7],
                  "rotation_deg": [0, 0, 90]}]}"#,
         )
         .unwrap();
-        expand_obj_obstacles(&mut map, &scene).unwrap();
-        let list: Vec<Obstacle> = serde_json::from_value(map["obstacles"].clone()).unwrap();
+        let list = s.obstacles();
         assert_eq!(list.len(), 1 + 5);
         let Obstacle::Mesh(base) = &list[1] else {
             panic!("not a mesh")
         };
         assert!((base.bounds.0.z - 0.7).abs() < 1e-6 && (base.bounds.1.z - 0.76).abs() < 1e-4);
         assert!((base.bounds.0.x - 0.92).abs() < 1e-4 && (base.bounds.1.y - 2.08).abs() < 1e-4);
-
-        let mut bad: Map<String, Value> = serde_json::from_str(
-            r#"{"obstacles": [{"shape": "obj", "path": "nowhere/none.obj"}]}"#,
-        )
-        .unwrap();
-        let e = expand_obj_obstacles(&mut bad, &scene)
+        let e = read(r#"{"obstacles": [{"shape": "obj", "path": "nowhere/none.obj"}]}"#)
             .unwrap_err()
             .to_string();
         assert!(e.contains("none.obj"), "{e}");
-        let mut typo: Map<String, Value> = serde_json::from_str(
-            r#"{"obstacles": [{"shape": "obj", "path": "../props/joystick.obj", "scal": 2}]}"#,
-        )
-        .unwrap();
-        assert!(expand_obj_obstacles(&mut typo, &scene).is_err());
-        let mut neg: Map<String, Value> = serde_json::from_str(
-            r#"{"obstacles": [{"shape": "obj", "path": "../props/joystick.obj", "scale": -1}]}"#,
-        )
-        .unwrap();
-        assert!(expand_obj_obstacles(&mut neg, &scene).is_err());
+        assert!(
+            read(
+                r#"{"obstacles": [{"shape": "obj", "path": "../props/joystick.obj", "scal": 2}]}"#
+            )
+            .is_err()
+        );
+        assert!(
+            read(
+                r#"{"obstacles": [{"shape": "obj", "path": "../props/joystick.obj", "scale": -1}]}"#
+            )
+            .is_err()
+        );
     }
 }

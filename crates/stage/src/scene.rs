@@ -1,69 +1,41 @@
-//! The scene file: what the app opens and saves and what `mannequin render SCENE.json` draws.
+//! The scene file: what every face reads and writes, `mannequin solve` and `render` as much as
+//! the app and Python. One reader ([`Scene::from_json`], [`Scene::load`]) and one writer
+//! ([`Scene::to_json`], [`Scene::save`]); the format is documented in `docs/scene-format.md`,
+//! with one example file per feature in `assets/scenes/`.
 //!
-//! One format for the app and the CLI: a scene is the CLI's posture scene
-//! ([`optim::scene::Scene`], what `mannequin solve` reads; documented in `crates/optim/src/scene.rs`
-//! with examples in `assets/scenes/`) plus four keys only the viewer reads: `camera`, `props`,
-//! `display` and `app`. `mannequin solve` ignores those four, so a scene saved by the app solves
-//! on the command line, and every `assets/scenes/*.json` file opens in the app.
+//! A scene is the posture problem of [`optim::scene::Scene`] (body, initial posture, targets
+//! and pins, planes, orientations, look-at, objectives, options, frozen DOF, loads, the grasp
+//! study) plus what this module reads itself:
+//! - `obstacles`: the scene's objects ([`SceneObject`]), each drawn and, unless
+//!   `"collide": false`, avoided: boxes, spheres, capsules, inline triangle meshes, and OBJ
+//!   files by reference (`{"shape": "obj", "path": ...}`, relative to the scene file, written
+//!   back as their path). A scene declares its objects: nothing is added to it;
+//! - `stance`: how the body stands ([`StanceSettings`]; see [`crate::stance`]);
+//! - `camera`, `display` (layers to draw), `app` (the solver the app drags with, its frame
+//!   budget, environment collision);
+//! - `lift` and `ergonomics`: kept as they are for `mannequin ergo` and the app's panel.
 //!
-//! # Format (JSON, every field optional)
-//!
-//! ```json
-//! {
-//!   "anthropometry": { "preset": "P50M" },
-//!   "initial_posture": { "r_elbow_flexion": 1.2, "r_shoulder_flexion": 0.6 },
-//!   "targets": [ { "point": "r_palm", "target": [0.45, -0.3, 1.1] },
-//!                { "point": "r_heel", "pin": true }, { "point": "l_heel", "pin": true } ],
-//!   "look_at": [0.6, 0.0, 0.75],
-//!   "objectives": { "joint_displacement": 1, "discomfort": 1, "vision": 1 },
-//!   "options": { "joint_ranges": true, "self_collision": true },
-//!   "frozen": ["hands"],
-//!   "obstacles": [ { "shape": "box", "center": [0.6, 0, 0.7], "half_extents": [0.3, 0.6, 0.02] } ],
-//!   "camera": { "target": [0.15, 0.0, 0.9], "distance_m": 4.2, "yaw_deg": -72.0,
-//!               "pitch_deg": 14.0, "fov_deg": 35.0 },
-//!   "props": [ { "name": "box", "center_m": [0.8, 0.0, 0.4], "size_m": [0.4, 0.4, 0.8],
-//!                "color": [150, 160, 175] } ],
-//!   "display": { "skeleton": true, "handles": false },
-//!   "app": { "solver": "advanced", "feet_flat": true, "balance": true,
-//!            "environment_collision": true, "frame_budget_us": 4000 }
-//! }
-//! ```
-//!
-//! The CLI's keys (see [`optim::scene`]): `anthropometry` (also a bare preset name, `"P5F"`,
-//! `"P50F"`, `"P95F"`, `"P5M"`, `"P50M"` or `"P95M"`), `initial_posture` (also under its older
-//! name `posture`: joint values by DOF name in radians, metres for `pelvis_tx/ty/tz`; see
-//! `mannequin model --json` for the names), `targets` (the app's pinned hot points), `planes`,
-//! `orientations`, `look_at` (the vision target; vision is on when the `vision` objective is
-//! positive), `objectives`, `options`, `frozen`, `obstacles` and `loads`.
-//!
-//! The viewer's keys:
-//! - `camera`: an orbit camera ([`OrbitCamera`]); `fov_deg` may be left out (35). Without a
-//!   camera the view frames the avatar from the front right.
-//! - `props`: axis-aligned boxes (centre and full size in metres, sRGB colour, optional) that
-//!   are drawn and that the app's solver avoids (with environment collision on). When the key
-//!   is missing a scene without `obstacles` gets the default table in front of the avatar and
-//!   one with obstacles none; `[]` means no props.
-//! - `display`: layers to draw, each optional: `surface`, `handles`, `grid`, `shadows`
-//!   (default on), `skeleton`, `spheres` (collision spheres; default off).
-//! - `app`: the app's solver settings ([`AppSettings`]).
-//!
-//! An obstacle may also be an OBJ file: `{"shape": "obj", "path": "../props/car_seat.obj",
-//! "position": [x, y, z], "rotation_deg": [rx, ry, rz], "scale": 1}` (see [`crate::props`]).
-//!
-//! Unknown fields are errors, so a misspelt field never passes silently.
+//! Older keys still read: `posture` (for `initial_posture`), `anthropometry` as a bare preset
+//! name, `props` (boxes: `center_m`, `size_m`, `color`), the top-level `balance` and the
+//! `app` block's `feet_flat` and `balance` (now in `stance`). Unknown fields are errors, so a
+//! misspelt field never passes silently; a byte-order mark is accepted.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use glam::{DMat3, DVec3};
+use optim::geometry::Obstacle;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 use skeleton::Preset;
 
 use crate::camera::OrbitCamera;
 use crate::error::StageError;
+use crate::props::ObjProp;
+use crate::stance::StanceSettings;
 
 /// Which layers to draw (in a scene file: `"display": {"skeleton": true, ...}`, each field
 /// optional).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DisplayOptions {
     /// The skinned avatar surface.
@@ -79,12 +51,12 @@ pub struct DisplayOptions {
     /// Shadows of the directional light.
     pub shadows: bool,
     /// The joint-torque overlay: the surface and markers at the joints coloured by the static
-    /// joint torque (the viewer's torque overlay).
+    /// joint torque.
     pub torques: bool,
     /// Top of the torque colour scale (N m); 0: the largest joint torque of the posture.
     pub torque_scale_nm: u32,
     /// The muscle-activation overlay: each muscle's path as a line coloured by its
-    /// activation ([`crate::muscle_overlay`]).
+    /// activation.
     pub muscles: bool,
 }
 
@@ -102,37 +74,6 @@ impl Default for DisplayOptions {
             muscles: false,
         }
     }
-}
-
-/// An axis-aligned box in the environment (a table top, a table leg, a shelf).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BoxProp {
-    /// Name shown in the UI.
-    #[serde(default)]
-    pub name: String,
-    /// Centre (world, m).
-    pub center_m: [f32; 3],
-    /// Full size along X, Y, Z (m), each positive.
-    pub size_m: [f32; 3],
-    /// sRGB colour.
-    #[serde(default = "default_prop_color")]
-    pub color: [u8; 3],
-}
-
-impl BoxProp {
-    /// The box as an obstacle of the posture problem.
-    pub fn obstacle(&self) -> optim::geometry::Obstacle {
-        optim::geometry::Obstacle::Box {
-            center: glam::Vec3::from(self.center_m).as_dvec3(),
-            half_extents: 0.5 * glam::Vec3::from(self.size_m).as_dvec3(),
-            rotation: glam::DMat3::IDENTITY,
-        }
-    }
-}
-
-fn default_prop_color() -> [u8; 3] {
-    [176, 184, 196]
 }
 
 /// Which posture solver the app's drags use.
@@ -161,27 +102,15 @@ impl SolverKind {
     }
 }
 
-/// The app's solver settings in a scene file (`"app": {...}`, each field optional).
+/// The solver settings of a scene file (`"app": {...}`, each field optional).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AppSettings {
-    /// Which solver drags use.
+    /// Which solver poses the body: the cold solve of every face and the app's drags.
     pub solver: SolverKind,
-    /// A pinned foot also keeps the ball of the foot on the floor, where it was when pinned
-    /// (two plane constraints: no tipping, no turning about the heel).
-    pub feet_flat: bool,
-    /// Balance (advanced IK; needs a pinned foot). With both feet pinned, the centre of
-    /// pressure of the body weight and the scene's loads stays inside the hull of the pinned
-    /// heels and balls of the feet, shrunk by 1 cm (optim's `Balance` rows), and the upper
-    /// back (`c7`) is neither behind the heels by more than in the standing posture nor beside
-    /// the feet. With one foot
-    /// pinned it is approximated by planes: the pelvis above the foot (between heel and ball),
-    /// the upper back neither behind the heel by more than standing nor beside the foot.
-    /// Without it the optimum leans back or sideways, since the root costs nothing.
-    pub balance: bool,
-    /// The props and obstacles are obstacles of the solver.
+    /// The scene's objects with `"collide": true` are obstacles of the solver.
     pub environment_collision: bool,
-    /// Time budget of one frame's solve (microseconds).
+    /// Time budget of one frame's solve in the app (microseconds).
     pub frame_budget_us: u64,
 }
 
@@ -189,57 +118,274 @@ impl Default for AppSettings {
     fn default() -> Self {
         AppSettings {
             solver: SolverKind::Advanced,
-            feet_flat: true,
-            balance: true,
             environment_collision: true,
             frame_budget_us: 4000,
         }
     }
 }
 
-/// A scene: the CLI's posture scene plus the viewer's camera, props, display layers and solver
-/// settings. See the module docs for the JSON format.
+/// The older `app` block, which also held the stance settings.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LegacyAppSettings {
+    #[serde(default)]
+    solver: Option<SolverKind>,
+    #[serde(default)]
+    environment_collision: Option<bool>,
+    #[serde(default)]
+    frame_budget_us: Option<u64>,
+    #[serde(default)]
+    feet_flat: Option<bool>,
+    #[serde(default)]
+    balance: Option<bool>,
+}
+
+/// Where an object of the scene comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ObjectSource {
+    /// A shape given in the scene file (box, sphere, capsule or an inline triangle mesh).
+    Shape,
+    /// An OBJ file placed in the world; `resolved` is the file it was read from (the scene
+    /// writes the path back relative to its own folder).
+    Obj {
+        /// The placement (path as written, position, rotation, scale).
+        prop: ObjProp,
+        /// The file read.
+        resolved: PathBuf,
+    },
+}
+
+/// An object of the scene: drawn, and avoided by the solver unless `collide` is off.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneObject {
+    /// Name shown in the app (may be empty).
+    pub name: String,
+    /// sRGB colour (the app's default obstacle colour when `None`).
+    pub color: Option<[u8; 3]>,
+    /// Whether the posture solver keeps the body out of it (with environment collision on).
+    pub collide: bool,
+    /// Where it comes from.
+    pub source: ObjectSource,
+    /// Its shapes in the world: the one shape, or one mesh per object of an OBJ file.
+    pub shapes: Vec<Obstacle>,
+}
+
+impl SceneObject {
+    /// A named, coloured box (axis-aligned), avoided.
+    pub fn boxed(name: &str, center: DVec3, size: DVec3, color: [u8; 3]) -> SceneObject {
+        SceneObject {
+            name: name.to_owned(),
+            color: Some(color),
+            collide: true,
+            source: ObjectSource::Shape,
+            shapes: vec![Obstacle::Box {
+                center,
+                half_extents: 0.5 * size,
+                rotation: DMat3::IDENTITY,
+            }],
+        }
+    }
+
+    /// An unnamed shape, avoided.
+    pub fn shape(shape: Obstacle) -> SceneObject {
+        SceneObject {
+            name: String::new(),
+            color: None,
+            collide: true,
+            source: ObjectSource::Shape,
+            shapes: vec![shape],
+        }
+    }
+
+    /// An OBJ file placed by `prop`, read with relative paths taken from `base` (the scene
+    /// file's folder), avoided; named by the file.
+    ///
+    /// Errors: a file that cannot be read or a placement that is not finite.
+    pub fn obj(prop: ObjProp, base: Option<&Path>) -> Result<SceneObject, StageError> {
+        let resolved = crate::obj::resolve_path(Path::new(&prop.path), base);
+        let shapes = prop.load(base)?;
+        let name = Path::new(&prop.path)
+            .file_stem()
+            .map(|s| s.to_string_lossy().replace('_', " "))
+            .unwrap_or_default();
+        Ok(SceneObject {
+            name,
+            color: None,
+            collide: true,
+            source: ObjectSource::Obj {
+                prop,
+                resolved: std::path::absolute(&resolved).unwrap_or(resolved),
+            },
+            shapes,
+        })
+    }
+
+    /// Reads one entry of a scene's `obstacles` (or older `props`) array.
+    fn from_json(value: Value, base: Option<&Path>) -> Result<SceneObject, String> {
+        let Value::Object(mut map) = value else {
+            return Err("an obstacle is a JSON object".into());
+        };
+        let name = match map.remove("name") {
+            None => String::new(),
+            Some(Value::String(s)) => s,
+            Some(v) => return Err(format!("an obstacle's name is a string, not {v}")),
+        };
+        let color = map
+            .remove("color")
+            .map(serde_json::from_value::<[u8; 3]>)
+            .transpose()
+            .map_err(|e| format!("obstacle {name:?}: color: {e}"))?;
+        let collide = map
+            .remove("collide")
+            .map(serde_json::from_value::<bool>)
+            .transpose()
+            .map_err(|e| format!("obstacle {name:?}: collide: {e}"))?
+            .unwrap_or(true);
+        let mut o = if map.get("shape").and_then(Value::as_str) == Some("obj") {
+            map.remove("shape");
+            let prop: ObjProp = serde_json::from_value(Value::Object(map))
+                .map_err(|e| format!("obj obstacle {name:?}: {e}"))?;
+            SceneObject::obj(prop, base).map_err(|e| e.to_string())?
+        } else {
+            let shape: Obstacle = serde_json::from_value(Value::Object(map))
+                .map_err(|e| format!("obstacle {name:?}: {e}"))?;
+            SceneObject::shape(shape)
+        };
+        if !name.is_empty() {
+            o.name = name;
+        }
+        o.color = color.or(o.color);
+        o.collide = collide;
+        Ok(o)
+    }
+
+    /// The older `props` entry: an axis-aligned box by centre and full size.
+    fn from_legacy_prop(value: Value) -> Result<SceneObject, String> {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct BoxProp {
+            #[serde(default)]
+            name: String,
+            center_m: [f64; 3],
+            size_m: [f64; 3],
+            #[serde(default = "default_prop_color")]
+            color: [u8; 3],
+        }
+        let p: BoxProp = serde_json::from_value(value).map_err(|e| format!("prop: {e}"))?;
+        Ok(SceneObject::boxed(
+            &p.name,
+            DVec3::from(p.center_m),
+            DVec3::from(p.size_m),
+            p.color,
+        ))
+    }
+
+    /// The entry written back into a scene's `obstacles` array; OBJ paths relative to `dir`
+    /// (the folder of the file being written) where they can be.
+    fn to_json(&self, dir: Option<&Path>) -> Result<Value, serde_json::Error> {
+        let mut map = match &self.source {
+            ObjectSource::Obj { prop, resolved } => {
+                let mut prop = prop.clone();
+                prop.path = relative_path(resolved, dir).to_string_lossy().into_owned();
+                let Value::Object(mut m) = serde_json::to_value(&prop)? else {
+                    return Ok(Value::Null);
+                };
+                m.insert("shape".into(), Value::String("obj".into()));
+                m
+            }
+            ObjectSource::Shape => match self.shapes.first().map(serde_json::to_value) {
+                Some(Ok(Value::Object(m))) => m,
+                Some(Err(e)) => return Err(e),
+                _ => Map::new(),
+            },
+        };
+        if !self.name.is_empty() {
+            map.insert("name".into(), Value::String(self.name.clone()));
+        }
+        if let Some(c) = self.color {
+            map.insert("color".into(), serde_json::to_value(c)?);
+        }
+        if !self.collide {
+            map.insert("collide".into(), Value::Bool(false));
+        }
+        Ok(Value::Object(map))
+    }
+}
+
+fn default_prop_color() -> [u8; 3] {
+    [176, 184, 196]
+}
+
+/// `path` relative to the folder `dir` when both are absolute and `path` lies below one of
+/// `dir`'s ancestors (with `..` steps), else `path` itself.
+fn relative_path(path: &Path, dir: Option<&Path>) -> PathBuf {
+    let Some(dir) = dir.and_then(|d| std::path::absolute(d).ok()) else {
+        return path.to_path_buf();
+    };
+    if !path.is_absolute() {
+        return path.to_path_buf();
+    }
+    let (a, b): (Vec<_>, Vec<_>) = (path.components().collect(), dir.components().collect());
+    let common = a.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    if common == 0 {
+        return path.to_path_buf();
+    }
+    let mut out = PathBuf::new();
+    for _ in common..b.len() {
+        out.push("..");
+    }
+    for c in &a[common..] {
+        out.push(c.as_os_str());
+    }
+    out
+}
+
+/// A scene. See the module docs for the JSON format.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
-    /// The posture problem in the CLI's format: body, initial posture, targets (pinned hot
-    /// points), planes, orientations, look-at, objectives, options, frozen DOF, obstacles, loads.
+    /// The posture problem: body, initial posture, targets (pinned hot points), planes,
+    /// orientations, look-at, objectives, options, frozen DOF, loads, grasp study. Its
+    /// `obstacles` are not used: the scene's objects are [`Scene::objects`].
     pub problem: optim::scene::Scene,
+    /// The scene's objects (drawn; avoided where they collide).
+    pub objects: Vec<SceneObject>,
+    /// How the body stands.
+    pub stance: StanceSettings,
+    /// The file asked for balance (`"balance": true`): a scene without a standing foot is
+    /// then an error.
+    pub balance_required: bool,
     /// Camera; `None` frames the avatar.
     pub camera: Option<OrbitCamera>,
-    /// Environment boxes (drawn, and obstacles of the app's solver).
-    pub props: Vec<BoxProp>,
     /// Which layers to draw.
     pub display: DisplayOptions,
-    /// The app's solver settings.
+    /// The solver settings.
     pub app: AppSettings,
     /// Blocks other commands read and the app keeps as they are (`lift` and `ergonomics` of
     /// `mannequin ergo`), written back on save.
     pub kept: Map<String, Value>,
+    /// The folder the scene was read from (OBJ paths are relative to it), if it was a file.
+    pub folder: Option<PathBuf>,
 }
 
 /// Keys of other commands that the app keeps unread (see [`Scene::kept`]).
 pub const KEPT_KEYS: [&str; 2] = ["lift", "ergonomics"];
 
-/// The keys only the viewer reads.
-pub const VIEWER_KEYS: [&str; 4] = ["camera", "props", "display", "app"];
-
 /// Table top height (m): a standard office desk.
-const TABLE_HEIGHT_M: f32 = 0.74;
+const TABLE_HEIGHT_M: f64 = 0.74;
 
-/// The default props: a table in front of the avatar (top 0.6 m deep, 1.0 m wide, 0.74 m high,
-/// front edge 0.3 m in front of the pelvis).
-pub fn default_props() -> Vec<BoxProp> {
+/// A table in front of the avatar (top 0.6 m deep, 1.0 m wide, 0.74 m high, front edge 0.3 m
+/// in front of the pelvis): the objects of the app's default scene.
+pub fn default_table() -> Vec<SceneObject> {
     let top_color = [214, 218, 224];
     let leg_color = [120, 126, 138];
-    let (x0, x1, half_w, t) = (0.3f32, 0.9f32, 0.5f32, 0.035f32);
-    let mut v = vec![BoxProp {
-        name: "table top".into(),
-        center_m: [0.5 * (x0 + x1), 0.0, TABLE_HEIGHT_M - 0.5 * t],
-        size_m: [x1 - x0, 2.0 * half_w, t],
-        color: top_color,
-    }];
-    let leg = 0.04f32;
-    let inset = 0.05f32;
+    let (x0, x1, half_w, t) = (0.3, 0.9, 0.5, 0.035);
+    let mut v = vec![SceneObject::boxed(
+        "table top",
+        DVec3::new(0.5 * (x0 + x1), 0.0, TABLE_HEIGHT_M - 0.5 * t),
+        DVec3::new(x1 - x0, 2.0 * half_w, t),
+        top_color,
+    )];
+    let (leg, inset) = (0.04, 0.05);
     for (i, (x, y)) in [
         (x0 + inset, -half_w + inset),
         (x0 + inset, half_w - inset),
@@ -250,12 +396,12 @@ pub fn default_props() -> Vec<BoxProp> {
     .enumerate()
     {
         let h = TABLE_HEIGHT_M - t;
-        v.push(BoxProp {
-            name: format!("table leg {}", i + 1),
-            center_m: [x, y, 0.5 * h],
-            size_m: [leg, leg, h],
-            color: leg_color,
-        });
+        v.push(SceneObject::boxed(
+            &format!("table leg {}", i + 1),
+            DVec3::new(x, y, 0.5 * h),
+            DVec3::new(leg, leg, h),
+            leg_color,
+        ));
     }
     v
 }
@@ -274,6 +420,21 @@ fn take<T: serde::de::DeserializeOwned>(
 }
 
 impl Scene {
+    /// A scene of `problem` alone: no objects, the default stance and settings.
+    pub fn of_problem(problem: optim::scene::Scene) -> Scene {
+        Scene {
+            problem,
+            objects: Vec::new(),
+            stance: StanceSettings::default(),
+            balance_required: false,
+            camera: None,
+            display: DisplayOptions::default(),
+            app: AppSettings::default(),
+            kept: Map::new(),
+            folder: None,
+        }
+    }
+
     /// The built-in default scene: a 50th-percentile man standing in his neutral posture in
     /// front of a table, feet pinned, fingers frozen, seen from the front right.
     pub fn default_scene() -> Scene {
@@ -286,39 +447,42 @@ impl Scene {
             pin: true,
         };
         Scene {
-            problem: optim::scene::Scene {
+            objects: default_table(),
+            ..Scene::of_problem(optim::scene::Scene {
                 targets: vec![heel("r_heel"), heel("l_heel")],
                 frozen: vec!["hands".to_owned()],
                 ..optim::scene::Scene::default()
-            },
-            camera: None,
-            props: default_props(),
-            display: DisplayOptions::default(),
-            app: AppSettings::default(),
-            kept: Map::new(),
+            })
         }
     }
 
-    /// Parses scene JSON. `origin` names the source in error messages.
-    pub fn from_json(text: &str, origin: &Path) -> Result<Scene, StageError> {
+    /// Parses scene JSON. `origin` names the source in error messages, and its folder is the
+    /// one OBJ paths are relative to (`None`: the working folder).
+    pub fn from_json(text: &str, origin: Option<&Path>) -> Result<Scene, StageError> {
+        let name = origin.map_or_else(|| PathBuf::from("scene"), Path::to_path_buf);
         let parse_error = |source| StageError::SceneParse {
-            path: origin.to_path_buf(),
+            path: name.clone(),
             source,
         };
+        let invalid = |m: String| StageError::InvalidScene(format!("{}: {m}", name.display()));
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let value: Value = serde_json::from_str(text).map_err(parse_error)?;
         let Value::Object(mut map) = value else {
-            return Err(StageError::InvalidScene(format!(
-                "{}: a scene is a JSON object",
-                origin.display()
-            )));
+            return Err(invalid("a scene is a JSON object".into()));
         };
+        let folder = origin.and_then(Path::parent).map(|p| {
+            if p.as_os_str().is_empty() {
+                PathBuf::from(".")
+            } else {
+                p.to_path_buf()
+            }
+        });
         // The older names of the render scene format.
         if let Some(p) = map.remove("posture") {
             if map.contains_key("initial_posture") {
-                return Err(StageError::InvalidScene(format!(
-                    "{}: give \"initial_posture\" or its older name \"posture\", not both",
-                    origin.display()
-                )));
+                return Err(invalid(
+                    "give \"initial_posture\" or its older name \"posture\", not both".into(),
+                ));
             }
             map.insert("initial_posture".into(), p);
         }
@@ -326,31 +490,61 @@ impl Scene {
             let spec = serde_json::json!({ "preset": name });
             map.insert("anthropometry".into(), spec);
         }
-        crate::props::expand_obj_obstacles(&mut map, origin)?;
+        let mut objects = Vec::new();
+        for (key, legacy) in [("obstacles", false), ("props", true)] {
+            match map.remove(key) {
+                None => {}
+                Some(Value::Array(list)) => {
+                    for v in list {
+                        let o = if legacy {
+                            SceneObject::from_legacy_prop(v)
+                        } else {
+                            SceneObject::from_json(v, folder.as_deref())
+                        };
+                        objects.push(o.map_err(&invalid)?);
+                    }
+                }
+                Some(v) => return Err(invalid(format!("\"{key}\" is a list, not {v}"))),
+            }
+        }
         let camera = take(&mut map, "camera").map_err(parse_error)?;
-        let props: Option<Vec<BoxProp>> = take(&mut map, "props").map_err(parse_error)?;
         let display = take(&mut map, "display").map_err(parse_error)?;
-        let app = take(&mut map, "app").map_err(parse_error)?;
+        let legacy_app: Option<LegacyAppSettings> = take(&mut map, "app").map_err(parse_error)?;
+        let mut stance: StanceSettings = take(&mut map, "stance")
+            .map_err(parse_error)?
+            .unwrap_or_default();
+        let balance: Option<bool> = take(&mut map, "balance").map_err(parse_error)?;
+        let mut app = AppSettings::default();
+        if let Some(a) = legacy_app {
+            app.solver = a.solver.unwrap_or(app.solver);
+            app.environment_collision = a.environment_collision.unwrap_or(true);
+            app.frame_budget_us = a.frame_budget_us.unwrap_or(app.frame_budget_us);
+            if let Some(f) = a.feet_flat {
+                stance.feet_flat = f;
+            }
+            if a.balance == Some(false) {
+                stance.balance = false;
+            }
+        }
+        if balance == Some(false) {
+            stance.balance = false;
+        }
         let kept: Map<String, Value> = KEPT_KEYS
             .iter()
             .filter_map(|k| map.remove(*k).map(|v| ((*k).to_owned(), v)))
             .collect();
         let problem: optim::scene::Scene =
             serde_json::from_value(Value::Object(map)).map_err(parse_error)?;
-        let props = props.unwrap_or_else(|| {
-            if problem.obstacles.is_empty() {
-                default_props()
-            } else {
-                Vec::new()
-            }
-        });
         let scene = Scene {
             problem,
+            objects,
+            stance,
+            balance_required: balance == Some(true),
             camera,
-            props,
             display: display.unwrap_or_default(),
-            app: app.unwrap_or_default(),
+            app,
             kept,
+            folder,
         };
         scene.validate()?;
         Ok(scene)
@@ -362,42 +556,71 @@ impl Scene {
             path: path.to_path_buf(),
             source,
         })?;
-        Scene::from_json(&text, path)
+        Scene::from_json(&text, Some(path))
     }
 
-    /// The scene as pretty JSON (empty lists and maps of the CLI's keys left out).
-    pub fn to_json(&self) -> String {
-        let mut map = match serde_json::to_value(&self.problem) {
-            Ok(Value::Object(m)) => m,
-            Ok(_) => Map::new(),
-            Err(e) => return format!("{{\"error\": \"{e}\"}}"),
+    /// The scene as pretty JSON for a file in the folder `dir` (OBJ paths are written
+    /// relative to it; `None`: as they were given). Empty lists and default blocks are left
+    /// out.
+    pub fn to_json(&self, dir: Option<&Path>) -> String {
+        match self.to_value(dir) {
+            Ok(v) => serde_json::to_string_pretty(&v)
+                .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}")),
+            Err(e) => format!("{{\"error\": \"{e}\"}}"),
+        }
+    }
+
+    fn to_value(&self, dir: Option<&Path>) -> Result<Value, serde_json::Error> {
+        let mut map = match serde_json::to_value(&self.problem)? {
+            Value::Object(m) => m,
+            _ => Map::new(),
         };
+        map.remove("obstacles");
         map.retain(|_, v| match v {
             Value::Null => false,
             Value::Array(a) => !a.is_empty(),
             Value::Object(o) => !o.is_empty(),
             _ => true,
         });
-        let extras = [
-            ("camera", serde_json::to_value(self.camera)),
-            ("props", serde_json::to_value(&self.props)),
-            ("display", serde_json::to_value(self.display)),
-            ("app", serde_json::to_value(self.app)),
-        ];
-        for (key, value) in extras {
-            match value {
-                Ok(Value::Null) => {}
-                Ok(v) => {
-                    map.insert(key.into(), v);
-                }
-                Err(e) => return format!("{{\"error\": \"{e}\"}}"),
-            }
+        if !self.objects.is_empty() {
+            let list = self
+                .objects
+                .iter()
+                .map(|o| o.to_json(dir))
+                .collect::<Result<Vec<_>, _>>()?;
+            map.insert("obstacles".into(), Value::Array(list));
+        }
+        if self.stance != StanceSettings::default() {
+            map.insert("stance".into(), serde_json::to_value(self.stance)?);
+        }
+        if self.balance_required {
+            map.insert("balance".into(), Value::Bool(true));
+        }
+        if let Some(c) = &self.camera {
+            map.insert("camera".into(), serde_json::to_value(c)?);
+        }
+        if self.display != DisplayOptions::default() {
+            map.insert("display".into(), serde_json::to_value(self.display)?);
+        }
+        if self.app != AppSettings::default() {
+            map.insert("app".into(), serde_json::to_value(self.app)?);
         }
         for (k, v) in &self.kept {
             map.insert(k.clone(), v.clone());
         }
-        serde_json::to_string_pretty(&Value::Object(map))
-            .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+        Ok(Value::Object(map))
+    }
+
+    /// Writes the scene to `path` atomically (OBJ paths relative to its folder).
+    pub fn save(&self, path: &Path) -> Result<(), StageError> {
+        let dir = path.parent().map(|p| {
+            if p.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                p
+            }
+        });
+        crate::io::write_atomic(path, self.to_json(dir).as_bytes())
     }
 
     /// The preset the scene's body names, if it names one (a custom body names none).
@@ -406,6 +629,16 @@ impl Scene {
             optim::scene::BodySpec::Preset { preset } => Preset::from_name(preset).ok(),
             optim::scene::BodySpec::Custom { .. } => None,
         }
+    }
+
+    /// The shapes the solver avoids: those of every object that collides (all of them, even
+    /// with environment collision off; the session drops them then).
+    pub fn obstacles(&self) -> Vec<Obstacle> {
+        self.objects
+            .iter()
+            .filter(|o| o.collide)
+            .flat_map(|o| o.shapes.iter().cloned())
+            .collect()
     }
 
     /// The scene's `lift` block (the NIOSH lifting task `mannequin ergo` evaluates), if any.
@@ -440,8 +673,8 @@ impl Scene {
     }
 
     /// Checks what can be checked without building the model: the body, finite initial
-    /// posture values, the camera, positive prop sizes, the frame budget. Names are checked
-    /// against the model by [`crate::session::Session::from_scene`].
+    /// posture values, the camera, the objects' sizes, the frame budget. Names are checked
+    /// against the model by [`crate::Session::from_scene`].
     pub fn validate(&self) -> Result<(), StageError> {
         self.problem
             .anthropometry
@@ -460,17 +693,10 @@ impl Scene {
         if let Some(c) = &self.camera {
             c.validate().map_err(StageError::InvalidScene)?;
         }
-        for p in &self.props {
-            let ok_size = p
-                .size_m
-                .iter()
-                .all(|s| s.is_finite() && *s > 0.0 && *s < 100.0);
-            let ok_center = p.center_m.iter().all(|c| c.is_finite() && c.abs() < 1000.0);
-            if !(ok_size && ok_center) {
-                return Err(StageError::InvalidScene(format!(
-                    "prop {:?}: centre must be finite and each size within 0..100 m",
-                    p.name
-                )));
+        for o in &self.objects {
+            for s in &o.shapes {
+                check_shape(s)
+                    .map_err(|m| StageError::InvalidScene(format!("obstacle {:?}: {m}", o.name)))?;
             }
         }
         if !(100..=1_000_000).contains(&self.app.frame_budget_us) {
@@ -483,40 +709,79 @@ impl Scene {
     }
 }
 
+/// Largest coordinate or size of an object (m): 1 km.
+pub const MAX_OBJECT_EXTENT_M: f64 = 1000.0;
+
+/// Whether a shape is finite, positive in size and within [`MAX_OBJECT_EXTENT_M`].
+fn check_shape(s: &Obstacle) -> Result<(), String> {
+    let point = |p: DVec3| p.is_finite() && p.abs().max_element() <= MAX_OBJECT_EXTENT_M;
+    let size = |v: f64| v.is_finite() && v > 0.0 && v <= MAX_OBJECT_EXTENT_M;
+    let ok = match s {
+        Obstacle::Sphere { center, radius } => point(*center) && size(*radius),
+        Obstacle::Box {
+            center,
+            half_extents,
+            rotation,
+        } => {
+            point(*center)
+                && size(half_extents.x)
+                && size(half_extents.y)
+                && size(half_extents.z)
+                && rotation.is_finite()
+                && (rotation.transpose() * *rotation - DMat3::IDENTITY)
+                    .to_cols_array()
+                    .iter()
+                    .all(|v| v.abs() < 1e-6)
+        }
+        Obstacle::Capsule { a, b, radius } => point(*a) && point(*b) && size(*radius),
+        Obstacle::Mesh(m) => m.vertices.iter().all(|v| point(*v)),
+    };
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "every coordinate must be finite and within {MAX_OBJECT_EXTENT_M} m, every radius \
+             and half extent positive, a box's rotation a rotation"
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn parse(s: &str) -> Result<Scene, StageError> {
-        Scene::from_json(s, Path::new("test.json"))
+        Scene::from_json(s, Some(Path::new("test.json")))
+    }
+
+    fn assets(dir: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../assets")
+            .join(dir)
     }
 
     #[test]
-    fn empty_object_is_the_cli_default_with_the_table() {
+    fn empty_object_is_the_default_problem_with_no_objects() {
         let s = parse("{}").unwrap();
         assert_eq!(s.problem, optim::scene::Scene::default());
-        assert_eq!(s.props, default_props());
+        assert!(s.objects.is_empty(), "nothing is injected");
         assert_eq!(s.app, AppSettings::default());
+        assert_eq!(s.stance, StanceSettings::default());
         assert!(s.camera.is_none());
+        // The app's default scene declares its table.
+        assert_eq!(Scene::default_scene().objects.len(), 5);
     }
 
     #[test]
     fn ergonomics_blocks_are_kept_and_written_back() {
-        let path =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/ergonomics/lift-box.json");
-        let s = Scene::load(&path).expect("the ergo example opens in the app");
+        let s = Scene::load(&assets("ergonomics/lift-box.json")).expect("the ergo example");
         assert!(s.kept.contains_key("lift"), "{:?}", s.kept.keys());
-        let w = crate::Session::from_scene(&s).expect("world");
-        let saved = w.to_scene(None, DisplayOptions::default());
-        let back = Scene::from_json(&saved.to_json(), Path::new("saved")).expect("reload");
+        let back = Scene::from_json(&s.to_json(None), Some(Path::new("saved"))).expect("reload");
         assert_eq!(back.kept, s.kept);
-        // The joystick study's grasp section survives a save from the app too.
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/joystick.json");
-        let s = Scene::load(&path).expect("joystick scene");
+        let s = Scene::load(&assets("scenes/joystick.json")).expect("joystick scene");
         assert!(s.problem.grasp.is_some());
-        let w = crate::Session::from_scene(&s).expect("world");
-        let saved = w.to_scene(None, DisplayOptions::default());
-        assert_eq!(saved.problem.grasp, s.problem.grasp);
+        let back = Scene::from_json(&s.to_json(None), None).expect("reload");
+        assert_eq!(back.problem.grasp, s.problem.grasp);
     }
 
     #[test]
@@ -529,44 +794,66 @@ mod tests {
         s.camera = Some(OrbitCamera::default());
         s.app.solver = SolverKind::Standard;
         s.display.skeleton = true;
-        assert_eq!(parse(&s.to_json()).unwrap(), s);
+        s.stance.feet_flat = false;
+        s.objects[1].collide = false;
+        // Read from "test.json": OBJ paths would be relative to its folder.
+        s.folder = Some(PathBuf::from("."));
+        assert_eq!(parse(&s.to_json(None)).unwrap(), s);
         let mut bare = s.clone();
-        bare.props.clear();
-        assert_eq!(parse(&bare.to_json()).unwrap(), bare);
+        bare.objects.clear();
+        assert_eq!(parse(&bare.to_json(None)).unwrap(), bare);
     }
 
     #[test]
-    fn reads_the_older_render_format_and_every_cli_scene() {
+    fn an_obj_object_is_written_back_as_its_path() {
+        let path = assets("props/seat-obstacle.json");
+        let s = Scene::load(&path).expect("seat scene");
+        assert_eq!(s.objects.len(), 1);
+        assert!(s.objects[0].shapes.len() >= 2, "one mesh per OBJ object");
+        let text = s.to_json(path.parent());
+        assert!(text.contains("\"path\": \"car_seat.obj\""), "{text}");
+        assert!(!text.contains("\"triangles\""), "no inline meshes: {text}");
+        // Saved elsewhere, the path leads back to the same file.
+        let dir = std::env::temp_dir().join(format!("mannequin-scene-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let saved = dir.join("seat.json");
+        s.save(&saved).expect("save");
+        let back = Scene::load(&saved).expect("reload");
+        assert_eq!(back.objects[0].shapes, s.objects[0].shapes);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn reads_the_older_keys_and_every_shipped_scene() {
         let s = parse(r#"{"anthropometry": "P5F", "posture": {"r_elbow_flexion": 1.4}}"#).unwrap();
         assert_eq!(s.preset(), Some(Preset::P5F));
         assert_eq!(s.problem.initial_posture["r_elbow_flexion"], 1.4);
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
+        let s = parse(
+            r#"{"props": [{"name": "box", "center_m": [1, 0, 0.5], "size_m": [0.2, 0.2, 1]}],
+                "app": {"feet_flat": false, "balance": false}}"#,
+        )
+        .unwrap();
+        assert_eq!(s.objects.len(), 1);
+        assert_eq!(s.objects[0].name, "box");
+        assert!(!s.stance.feet_flat && !s.stance.balance);
+        assert!(!parse(r#"{"balance": false}"#).unwrap().stance.balance);
+        assert!(parse(r#"{"balance": true}"#).unwrap().balance_required);
+        // A byte-order mark is accepted.
+        assert!(parse("\u{feff}{}").is_ok());
         let mut n = 0;
-        for entry in std::fs::read_dir(&dir).unwrap() {
-            let path = entry.unwrap().path();
-            let text = std::fs::read_to_string(&path).unwrap();
-            // Motion scenes (lift-9kg.json) are for `mannequin motion`, not posture scenes.
-            if text.contains("\"duration_s\"") {
-                continue;
+        for dir in ["scenes", "ergonomics", "props"] {
+            for entry in std::fs::read_dir(assets(dir)).unwrap() {
+                let path = entry.unwrap().path();
+                let text = std::fs::read_to_string(&path).unwrap();
+                // Motion scenes (lift-9kg.json) are for `mannequin motion`.
+                if path.extension().is_none_or(|e| e != "json") || text.contains("\"duration_s\"") {
+                    continue;
+                }
+                Scene::from_json(&text, Some(&path)).unwrap();
+                n += 1;
             }
-            let s = Scene::from_json(&text, &path).unwrap();
-            // The CLI reads the same file into the same problem.
-            assert_eq!(
-                s.problem,
-                optim::scene::Scene::from_json(&text).unwrap(),
-                "{}",
-                path.display()
-            );
-            if !s.problem.obstacles.is_empty() {
-                assert!(
-                    s.props.is_empty(),
-                    "{}: obstacles replace the table",
-                    path.display()
-                );
-            }
-            n += 1;
         }
-        assert!(n >= 6);
+        assert!(n >= 9);
     }
 
     #[test]
@@ -581,13 +868,25 @@ mod tests {
         assert!(e.contains("test.json"), "{e}");
         let e = parse("{\"camera_typo\": 1}").unwrap_err().to_string();
         assert!(e.contains("camera_typo"), "{e}");
-        assert!(parse("{\"props\": [{\"center_m\": [0,0,0], \"size_m\": [1,-1,1]}]}").is_err());
-        assert!(parse("{\"camera\": {\"target\": [0,0,0], \"distance_m\": 0, \"yaw_deg\": 0, \"pitch_deg\": 0}}").is_err());
-        assert!(parse("{\"app\": {\"frame_budget_us\": 0}}").is_err());
-        assert!(parse("{\"app\": {\"solver\": \"magic\"}}").is_err());
-        assert!(parse("{\"posture\": {}, \"initial_posture\": {}}").is_err());
-        assert!(parse("[1, 2]").is_err());
-        assert!(parse("not json").is_err());
+        for bad in [
+            r#"{"props": [{"center_m": [0,0,0], "size_m": [1,-1,1]}]}"#,
+            r#"{"obstacles": [{"shape": "sphere", "center": [0,0,0], "radius": -1}]}"#,
+            r#"{"obstacles": [{"shape": "sphere", "center": [0,0,0], "radius": 1, "colour": 3}]}"#,
+            r#"{"obstacles": [{"shape": "box", "center": [0,0,0], "half_extents": [0,1,1]}]}"#,
+            r#"{"obstacles": [{"shape": "mesh", "vertices": [[0,0,0]], "triangles": [[0,1,2]]}]}"#,
+            r#"{"obstacles": [{"shape": "mesh", "vertices": [], "triangles": []}]}"#,
+            r#"{"obstacles": [{"shape": "sphere", "center": [1e308,0,0], "radius": 1}]}"#,
+            r#"{"obstacles": {"shape": "sphere"}}"#,
+            r#"{"camera": {"target": [0,0,0], "distance_m": 0, "yaw_deg": 0, "pitch_deg": 0}}"#,
+            r#"{"app": {"frame_budget_us": 0}}"#,
+            r#"{"app": {"solver": "magic"}}"#,
+            r#"{"stance": {"feet_flatt": true}}"#,
+            r#"{"posture": {}, "initial_posture": {}}"#,
+            "[1, 2]",
+            "not json",
+        ] {
+            assert!(parse(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]
@@ -599,18 +898,14 @@ mod tests {
     }
 
     #[test]
-    fn props_can_be_removed_and_become_obstacles() {
-        assert!(parse("{\"props\": []}").unwrap().props.is_empty());
-        assert_eq!(default_props().len(), 5);
-        match default_props()[0].obstacle() {
-            optim::geometry::Obstacle::Box {
-                center,
-                half_extents,
-                ..
-            } => {
-                assert!((center.z + half_extents.z - f64::from(TABLE_HEIGHT_M)).abs() < 1e-6);
-            }
-            other => panic!("{other:?}"),
-        }
+    fn relative_paths_climb_to_the_common_folder() {
+        let p = relative_path(Path::new("/a/b/c.obj"), Some(Path::new("/a/d")));
+        assert_eq!(p, Path::new("../b/c.obj"));
+        let p = relative_path(Path::new("/a/b/c.obj"), Some(Path::new("/a/b")));
+        assert_eq!(p, Path::new("c.obj"));
+        assert_eq!(
+            relative_path(Path::new("x.obj"), Some(Path::new("/a"))),
+            Path::new("x.obj")
+        );
     }
 }

@@ -1,74 +1,80 @@
-//! What the viewer shows and edits, independent of any window or GPU: the model, its posture,
-//! the skinned avatar, the hot points and their targets, the look-at target, the props and
-//! obstacles, and the posture solver's settings.
+//! The posing session every face shares: the model, its posture, the skinned avatar, the hot
+//! points and their targets, the look-at target, the scene's objects, the solver settings, and
+//! the analyses of the posture shown.
 //!
-//! The one place where "targets changed -> new posture" happens is [`Session::solve_posture`].
-//! By default it runs the founding paper's "advanced IK": an [`optim::ik::IkSession`] whose
-//! constraints are the pinned hot points (a pinned foot also keeps the ball of the foot on the
-//! floor), warm-started from the last frame and time-boxed to [`AppSettings::frame_budget_us`],
-//! so the UI never waits on it and the posture is always the best one found so far. The
-//! standard damped-least-squares IK ([`crate::standard_ik`]) stays selectable for comparison.
+//! # One compiler, two solves
+//!
+//! [`Session::build_problem`] is the one place where a posture problem is made: from the pinned
+//! hot points (a pinned heel makes its foot stand on the floor, [`crate::stance`]), the scene's
+//! planes and orientations, the balance, the colliding objects, the look-at point, the weights,
+//! the options and the frozen DOF. Two solves use it:
+//! - [`Session::solve_cold`]: the whole solve from the current posture
+//!   ([`optim::ik::solve_posture`], which also finds the closest posture when targets are out of
+//!   reach). `mannequin solve`, `render`, the app when it opens a scene and Python all call it,
+//!   so one scene gives one posture in every face;
+//! - [`Session::solve_posture`]: one frame of the app's drag, warm-started from the last frame
+//!   ([`optim::ik::IkSession`]) and time-boxed to [`AppSettings::frame_budget_us`], so the
+//!   window never waits and the posture is always the best one found so far. While only
+//!   targets move it allocates nothing; a change of structure (a pin, a toggle, a frozen DOF)
+//!   rebuilds the problem.
+//!
+//! The standard damped-least-squares IK ([`crate::standard_ik`]) stays selectable for
+//! comparison.
+//!
+//! # Analyses from one forward-kinematics pass
+//!
+//! [`Session::update_kinematics`] runs forward kinematics once into [`Session::data`]; every
+//! analysis reads that `Data` ([`Analyses`]): the static torques of the body standing on its
+//! feet (or hanging from its pelvis, [`TorqueForm`]), the measures, the muscle activations, the
+//! ergonomic assessment and the scene's NIOSH lift; then the avatar is skinned.
 
 use std::sync::Arc;
 use std::time::Instant;
 
 use glam::{Affine3A, DVec3, Vec3};
 use optim::geometry::{Obstacle, signed_distance};
-use optim::ik::IkSession;
+use optim::ik::{IkSession, constraint_kind, constraint_residual, solve_posture};
 use optim::posture::{
-    Balance, MeasureValues, MeasureWeights, PlaneSide, PointRef, PostureConstraint, PostureOptions,
-    PostureProblem,
+    Balance, MeasureEvaluator, MeasureValues, MeasureWeights, PointRef, PostureConstraint,
+    PostureOptions, PostureProblem, Priority,
 };
 use optim::scene::{BodySpec, LoadSpec, OrientationSpec, PlaneSpec, PointSpec, TargetSpec};
-use optim::sqp::{SqpOptions, SqpStatus};
+use optim::sqp::{SolveReport, SqpOptions, SqpStatus};
 use skeleton::kinematics::forward_kinematics;
 use skeleton::rnea::{PointLoad, static_torques};
-use skeleton::support::{MAX_SUPPORTS, Support as BodySupport, supported_static_torques};
+use skeleton::support::{MAX_SUPPORTS, Support, supported_static_torques};
 use skeleton::{Data, Model, Preset};
 
 use crate::avatar::{AvatarMesh, build_avatar};
 use crate::camera::OrbitCamera;
 use crate::error::StageError;
 use crate::joint_groups::JointGroups;
-use crate::scene::{AppSettings, BoxProp, DisplayOptions, Scene, SolverKind};
+use crate::scene::{AppSettings, DisplayOptions, Scene, SceneObject, SolverKind};
 use crate::skinning::{skin_mesh, skinning_transforms};
+use crate::stance::{
+    BackReference, BackRow, FootPoints, FootRow, StanceSettings, StandingFoot, balance_over,
+};
 use crate::standard_ik::{IkOptions, IkStatus, IkTarget, StandardIk};
 
-/// A hot point the viewer offers as a handle: a body point name, a label, and for a foot the
-/// point that a pinned foot keeps on the floor.
+/// A hot point the app offers as a handle: a body point name and a label.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct HotPointSpec {
     /// Body point name in the model.
     pub point: &'static str,
     /// Label shown in the UI.
     pub label: &'static str,
-    /// For a foot: the ball of the foot, which stays on the floor while the foot is pinned
-    /// (with [`AppSettings::feet_flat`]).
-    pub floor_point: Option<&'static str>,
 }
 
 const fn hot(point: &'static str, label: &'static str) -> HotPointSpec {
-    HotPointSpec {
-        point,
-        label,
-        floor_point: None,
-    }
+    HotPointSpec { point, label }
 }
 
 /// The default hot points: hands, feet (at the heels), head, elbows, knees and pelvis.
 pub const HOT_POINTS: [HotPointSpec; 10] = [
     hot("r_palm", "right hand"),
     hot("l_palm", "left hand"),
-    HotPointSpec {
-        point: "r_heel",
-        label: "right foot",
-        floor_point: Some("r_ball"),
-    },
-    HotPointSpec {
-        point: "l_heel",
-        label: "left foot",
-        floor_point: Some("l_ball"),
-    },
+    hot("r_heel", "right foot"),
+    hot("l_heel", "left foot"),
     hot("head_top", "head"),
     hot("r_elbow", "right elbow"),
     hot("l_elbow", "left elbow"),
@@ -76,16 +82,6 @@ pub const HOT_POINTS: [HotPointSpec; 10] = [
     hot("l_knee", "left knee"),
     hot("pelvis", "pelvis"),
 ];
-
-/// The point a pinned foot keeps on the floor, and where it sits relative to the foot's
-/// target (world, m), fixed when the foot is pinned.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FloorContact {
-    /// The ball of the foot.
-    pub at: PointRef,
-    /// Its position minus the foot's target when the foot was pinned.
-    pub offset: DVec3,
-}
 
 /// A handle on a body point, with the target the solver pulls it to while pinned.
 #[derive(Debug, Clone, PartialEq)]
@@ -99,15 +95,35 @@ pub struct HotPoint {
     /// Label shown in the UI.
     pub label: String,
     /// Whether the solver holds this point at [`HotPoint::target`] (a constraint); free hot
-    /// points are no constraints.
+    /// points are no constraints. Change it with [`Session::set_pinned`].
     pub pinned: bool,
+    /// Hard (a pin, kept first) or soft (a scene's reach target, given up first when not all
+    /// targets can be met).
+    pub priority: Priority,
     /// Target position (world, m).
     pub target: DVec3,
-    /// For a foot: the point kept on the floor while pinned.
-    pub floor: Option<FloorContact>,
-    /// How far the target stays from obstacles (m): the clearance the collision spheres of the
-    /// point's segment need ([`Session::solve_posture`] moves targets out of obstacles by it).
+    /// For a heel: its foot, which stands on the floor while the heel is pinned hard.
+    pub foot: Option<FootPoints>,
+    /// The foot's heading (horizontal unit direction from the heel to the ball), fixed when
+    /// the foot was pinned.
+    pub heading: DVec3,
+    /// How far the target stays from obstacles while dragged (m): the clearance the
+    /// collision spheres of the point's segment need.
     pub clearance_m: f64,
+}
+
+impl HotPoint {
+    /// The foot standing on the floor, when this is a heel pinned hard.
+    pub fn standing_foot(&self) -> Option<StandingFoot> {
+        match (self.pinned, self.priority, self.foot) {
+            (true, Priority::Hard, Some(points)) => Some(StandingFoot {
+                points,
+                heel_target: self.target,
+                heading: self.heading,
+            }),
+            _ => None,
+        }
+    }
 }
 
 /// The clearance of a body point: the largest `radius + distance to the point` over the
@@ -162,8 +178,10 @@ impl EffectorPreset {
 /// Settings of the posture solvers, edited in the side panel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolverSettings {
-    /// Which solver runs, feet, environment collision and the frame budget.
+    /// Which solver runs, environment collision and the frame budget.
     pub app: AppSettings,
+    /// How the body stands on its pinned feet.
+    pub stance: StanceSettings,
     /// Weights of the performance measures (advanced IK). The vision weight applies while
     /// [`SolverSettings::vision`] is on.
     pub weights: MeasureWeights,
@@ -175,6 +193,37 @@ pub struct SolverSettings {
     pub options: PostureOptions,
     /// The standard IK's options.
     pub standard: IkOptions,
+}
+
+/// The settings whose change rebuilds the advanced IK's problem (the look-at point and the
+/// frame budget change nothing of its structure).
+#[derive(Debug, Clone, PartialEq)]
+struct SettingsKey {
+    weights: MeasureWeights,
+    vision: bool,
+    options: PostureOptions,
+    stance: StanceSettings,
+    environment_collision: bool,
+}
+
+impl SettingsKey {
+    fn of(s: &SolverSettings) -> SettingsKey {
+        SettingsKey {
+            weights: s.weights.clone(),
+            vision: s.vision,
+            options: s.options.clone(),
+            stance: s.stance,
+            environment_collision: s.app.environment_collision,
+        }
+    }
+
+    fn matches(&self, s: &SolverSettings) -> bool {
+        self.weights == s.weights
+            && self.vision == s.vision
+            && self.options == s.options
+            && self.stance == s.stance
+            && self.environment_collision == s.app.environment_collision
+    }
 }
 
 /// The most a frame's budget grows to when frames make no progress (us).
@@ -214,22 +263,60 @@ impl SolveStatus {
             SolveStatus::NoTargets => "no pinned points",
         }
     }
+
+    fn of(s: SqpStatus) -> SolveStatus {
+        match s {
+            SqpStatus::Converged => SolveStatus::Converged,
+            SqpStatus::TimeLimit | SqpStatus::MaxIterations | SqpStatus::Cancelled => {
+                SolveStatus::Working
+            }
+            SqpStatus::Unreachable => SolveStatus::Unreachable,
+            SqpStatus::NumericalFailure | SqpStatus::InvalidInput => SolveStatus::Failed,
+        }
+    }
+}
+
+/// What one constraint of the posture problem stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Row {
+    /// Hot point `i` at its target.
+    Target(usize),
+    /// A row of the foot of hot point `i` (a pinned heel) on the floor.
+    Foot(usize, FootRow),
+    /// A row keeping the foot of hot point `i` (a heel not pinned) above the floor.
+    FreeFoot(usize, FootRow),
+    /// Constraint `k` of the scene's planes and orientations.
+    Scene(usize),
+    /// An upper-back row of the balance.
+    Back(BackRow),
+    /// A row of the standard IK: the ball of the foot of hot point `i` where it was pinned.
+    StandardBall(usize),
 }
 
 /// The residual of one constraint after a solve.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Residual {
-    /// What it constrains ("right hand", "left foot on the floor", a scene plane).
-    pub label: String,
-    /// Hot point it belongs to, if any.
-    pub hot_point: Option<usize>,
-    /// Distance from the target or plane (m), or angle from the direction (rad) for a scene
+    /// What it constrains ([`Session::row_label`] names it).
+    pub row: Row,
+    /// `target`, `plane` or `axis`.
+    pub kind: &'static str,
+    /// Distance from the target or plane (m), or angle from the direction (rad) for an
     /// orientation.
     pub value: f64,
 }
 
-/// The outcome of one frame's solve.
-#[derive(Debug, Clone, PartialEq)]
+impl Residual {
+    /// The hot point it belongs to, if it is a hot point's target.
+    pub fn hot_point(&self) -> Option<usize> {
+        match self.row {
+            Row::Target(i) => Some(i),
+            _ => None,
+        }
+    }
+}
+
+/// The outcome of one solve (the residuals are [`Session::residuals`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveSummary {
     /// The solver that ran.
     pub solver: SolverKind,
@@ -237,135 +324,106 @@ pub struct SolveSummary {
     pub status: SolveStatus,
     /// Iterations (SQP major iterations, or damped-least-squares steps).
     pub iterations: usize,
-    /// Wall time of the frame's solve (s).
+    /// Wall time of the solve (s).
     pub secs: f64,
     /// Objective value (advanced IK; NaN for the standard IK).
     pub objective: f64,
     /// Largest violation of any constraint, collisions included (advanced), or largest
     /// target distance (standard), in m (m^2 for sphere pairs).
     pub max_violation: f64,
-    /// Residual of each constraint of the pinned points and of the scene.
-    pub residuals: Vec<Residual>,
+    /// Largest distance of a pinned point from its target (m).
+    pub max_target_residual_m: f64,
 }
 
 impl SolveSummary {
     /// The largest residual of a pinned point's target (m).
     pub fn max_target_residual_m(&self) -> f64 {
-        self.residuals
-            .iter()
-            .filter(|r| r.hot_point.is_some())
-            .map(|r| r.value)
-            .fold(0.0, f64::max)
+        self.max_target_residual_m
     }
 }
 
-/// What one constraint of the advanced IK's problem stands for.
+/// The result of [`Session::solve_cold`] beyond its summary.
+#[derive(Debug, Clone)]
+pub struct ColdSolve {
+    /// The summary (also [`Session::last_solve`]).
+    pub summary: SolveSummary,
+    /// The SQP's report (advanced IK only).
+    pub report: Option<SolveReport>,
+    /// Where the centre of pressure lies, when the problem had the balance rows.
+    pub balance: Option<BalanceState>,
+}
+
+/// The balance rows' state at a solved posture.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Slot {
-    /// Hot point `i` at its target.
-    Target(usize),
-    /// The floor point of hot point `i` at its height.
-    FloorHeight(usize),
-    /// The floor point of hot point `i` on the vertical plane through the heel-to-ball line
-    /// (no turning about the heel).
-    FloorSide(usize),
-    /// Constraint `k` of the scene's planes and orientations.
-    Scene(usize),
-    /// Balance row `k` of [`BALANCE_ROWS`].
-    Balance(usize),
+pub struct BalanceState {
+    /// Centre of pressure of the body weight and the loads on the floor (m, world x and y);
+    /// `None` when the loads leave no downward force.
+    pub centre_of_pressure_m: Option<[f64; 2]>,
+    /// Its distance inside the support polygon shrunk by the margin (m; negative outside).
+    pub margin_m: Option<f64>,
+    /// The margin the support polygon was shrunk by (m).
+    pub shrunk_by_m: f64,
 }
 
-/// The balance rows ([`AppSettings::balance`]): body point, direction in the support frame
-/// (forward along the feet, left, or their opposites) and what the bound is.
-#[derive(Debug, Clone, Copy)]
-enum Bound {
-    /// Not behind the heels (forward coordinate >= 0).
-    Heels,
-    /// Not in front of the balls of the feet.
-    Balls,
-    /// Not right of the right foot.
-    Right,
-    /// Not left of the left foot.
-    Left,
-    /// The upper back: not behind the heels by more than standing, plus a margin.
-    Back,
+/// How the static torques hold the body.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum TorqueForm {
+    /// Standing on its feet: the floor's contact forces at the standing feet's contacts take
+    /// the floating base's wrench ([`skeleton::support`]), so the legs carry the body. With no
+    /// standing foot, the body hangs from its pelvis.
+    #[default]
+    Supported,
+    /// Hanging from the pelvis: the root's six generalised forces hold the body.
+    Hanging,
 }
 
-const BALANCE_ROWS: [(&str, Bound, &str); 7] = [
-    (
-        "pelvis",
-        Bound::Heels,
-        "balance: pelvis not behind the heels",
-    ),
-    (
-        "pelvis",
-        Bound::Balls,
-        "balance: pelvis not past the balls of the feet",
-    ),
-    (
-        "pelvis",
-        Bound::Right,
-        "balance: pelvis not right of the feet",
-    ),
-    (
-        "pelvis",
-        Bound::Left,
-        "balance: pelvis not left of the feet",
-    ),
-    ("c7", Bound::Back, "balance: upper back not leaning back"),
-    (
-        "c7",
-        Bound::Right,
-        "balance: upper back not right of the feet",
-    ),
-    (
-        "c7",
-        Bound::Left,
-        "balance: upper back not left of the feet",
-    ),
-];
-
-/// The rows of [`BALANCE_ROWS`] kept beside the centre-of-pressure rows: the upper back
-/// (`c7`) not leaning back beyond standing and not beside the feet. The centre of pressure
-/// bounds only the weighted mean of the body and the loads; since the root DOF cost nothing,
-/// the optimum would otherwise lean the trunk back or sideways with the hips shifted the other
-/// way at equal balance (a hand dragged up and to the right leant the head 18 cm to the left,
-/// beside the left foot).
-const UPPER_BACK_ROWS: [usize; 3] = [4, 5, 6];
-
-/// How far the upper back may lean back beyond standing (m).
-const BACK_MARGIN_M: f64 = 0.03;
-
-/// The support of the pinned feet: the heels' midpoint, the horizontal forward and left unit
-/// directions, the half width between the heels and the distance to the balls of the feet.
-#[derive(Debug, Clone, Copy)]
-struct Support {
-    origin: DVec3,
-    forward: DVec3,
-    left: DVec3,
-    half_width: f64,
-    length: f64,
-}
-
-/// Everything that, when it changes, rebuilds the advanced IK's problem.
-#[derive(Debug, Clone, PartialEq)]
-struct StructureKey {
-    slots: Vec<Slot>,
-    weights: MeasureWeights,
-    vision: bool,
-    options: PostureOptions,
-    obstacles: Vec<Obstacle>,
-    frozen: Vec<bool>,
-    frozen_values: Vec<f64>,
-    /// Edges of the balance's support polygon (0: no centre-of-pressure rows).
-    balance_edges: usize,
+/// Every analysis of the posture shown, from the one forward-kinematics pass in
+/// [`Session::data`].
+#[derive(Debug)]
+pub struct Analyses {
+    /// Every performance measure at `q` (whatever the weights; acuity of the look-at target
+    /// even with vision off).
+    pub measures: MeasureValues,
+    /// DOF outside their joint range at `q`.
+    pub out_of_range: Vec<usize>,
+    /// How the torques hold the body.
+    pub torque_form: TorqueForm,
+    /// Static generalised forces at `q` per DOF: gravity, the loads and the joint stiffness
+    /// (N m for revolute DOF, N for the root's translations). Standing on the feet, the root's
+    /// six entries are what the supports could not take (zero when the feet hold the body).
+    pub torques: Vec<f64>,
+    /// The contact points the body stands on (the standing feet's heels and sole points).
+    pub supports: Vec<(PointRef, String)>,
+    /// The force the floor applies at each support (N, world); as long as `supports`.
+    pub support_forces: Vec<DVec3>,
+    /// The model's DOF grouped by anatomical joint (for the torque overlay).
+    pub joint_groups: JointGroups,
+    /// Torque magnitude per joint of [`Analyses::joint_groups`] at `q` (N m).
+    pub joint_torques: Vec<f64>,
+    /// Muscle activations of the posture (while the muscles are shown).
+    pub muscles: Option<crate::muscle_overlay::MuscleOverlay>,
+    /// Ergonomic assessment of `q` under the loads (RULA, L4/L5, strength, balance on the
+    /// supports), when the model has the joints it reads (the full body).
+    pub assessment: Option<ergonomics::Assessment>,
+    /// The scene's NIOSH lift evaluated on `q` (its `"posture"` ends measured on it), or why
+    /// it could not be; `None` without a `lift` block.
+    pub lift: Option<Result<ergonomics::niosh::LiftOutput, String>>,
+    lift_spec: Option<ergonomics::niosh::LiftSpec>,
+    assessor: Option<ergonomics::Assessor>,
+    measure_evaluator: MeasureEvaluator,
+    body_supports: [Support; MAX_SUPPORTS],
+    forces: [DVec3; MAX_SUPPORTS],
 }
 
 /// The advanced IK's per-frame state.
 #[derive(Debug)]
 struct Advanced {
     session: IkSession,
-    key: StructureKey,
+    rows: Vec<Row>,
+    structure: u64,
+    settings: SettingsKey,
+    /// The standing feet the balance polygon was made for.
+    feet: [Option<StandingFoot>; 2],
     /// The posture the session last produced or was given.
     synced_q: Vec<f64>,
 }
@@ -382,9 +440,10 @@ struct SceneExtras {
     kept: serde_json::Map<String, serde_json::Value>,
     /// The scene's grasp study (`mannequin grasp`), kept for saving.
     grasp: Option<optim::grasp::GraspStudy>,
-    /// The scene's `"balance"` key of the CLI's solve, kept for saving (the app's own switch
-    /// is [`AppSettings::balance`]).
-    balance: Option<bool>,
+    /// The file asked for balance (kept for saving).
+    balance_required: bool,
+    /// The folder OBJ paths are relative to.
+    folder: Option<std::path::PathBuf>,
 }
 
 /// What one undo step restores ([`Session::snapshot`], [`Session::restore`]): the posture, the
@@ -418,7 +477,7 @@ pub struct Session {
     pub data: Data,
     /// The posture (length `nv`).
     pub q: Vec<f64>,
-    /// The avatar surface in its bind pose.
+    /// The avatar surface in its bind pose (empty for a session without an avatar).
     pub avatar: AvatarMesh,
     /// Skinned vertex positions for `q` (world, m).
     pub skinned_positions: Vec<Vec3>,
@@ -426,10 +485,9 @@ pub struct Session {
     pub skinned_normals: Vec<Vec3>,
     /// Hot points (handles).
     pub hot_points: Vec<HotPoint>,
-    /// Environment boxes (drawn; obstacles with environment collision on).
-    pub props: Vec<BoxProp>,
-    /// Obstacles of the scene (drawn; obstacles with environment collision on).
-    pub obstacles: Vec<Obstacle>,
+    /// The scene's objects (drawn; avoided where they collide, with environment collision on).
+    /// Change them through [`Session::add_object`] and [`Session::remove_object`].
+    pub objects: Vec<SceneObject>,
     /// DOF held fixed by both solvers (the fingers by default).
     pub frozen: Vec<bool>,
     /// Values the frozen DOF are held at.
@@ -438,41 +496,22 @@ pub struct Session {
     pub settings: SolverSettings,
     /// The latest solve, if any.
     pub last_solve: Option<SolveSummary>,
-    /// Every performance measure at `q` (whatever the weights; acuity of the look-at target
-    /// even with vision off).
-    pub measures: MeasureValues,
-    /// DOF outside their joint range at `q`.
-    pub out_of_range: Vec<usize>,
+    /// The residual of every constraint after the latest solve.
+    pub residuals: Vec<Residual>,
     /// The scene's external loads (a mass held in a hand, a push), for the static torques.
     pub loads: Vec<PointLoad>,
-    /// Static joint torques at `q` per DOF (N m): gravity, the loads and the joint stiffness
-    /// (`skeleton::rnea::static_torques`).
-    pub torques: Vec<f64>,
-    /// The model's DOF grouped by anatomical joint (for the torque overlay).
-    pub joint_groups: JointGroups,
-    /// Torque magnitude per joint of [`Session::joint_groups`] at `q` (N m).
-    pub joint_torques: Vec<f64>,
-    /// Muscle activations of the posture (while the muscle overlay is shown).
-    pub muscles: Option<crate::muscle_overlay::MuscleOverlay>,
-    /// Ergonomic assessment of `q` under the loads (RULA, L4/L5, strength), when the model
-    /// has the joints it reads (the full body).
-    pub assessment: Option<ergonomics::Assessment>,
-    /// The scene's NIOSH lift evaluated on `q` (its `"posture"` ends measured on it), or why
-    /// it could not be; `None` without a `lift` block.
-    pub lift: Option<Result<ergonomics::niosh::LiftOutput, String>>,
-    /// The scene's `lift` block.
-    lift_spec: Option<ergonomics::niosh::LiftSpec>,
-    assessor: Option<ergonomics::Assessor>,
+    /// The analyses of `q`.
+    pub analyses: Analyses,
     extras: SceneExtras,
-    /// Balance points (pelvis, c7) and the c7's forward offset from the heels standing.
-    balance_points: Option<(PointRef, PointRef, f64)>,
+    back: Option<BackReference>,
     advanced: Option<Advanced>,
+    /// Bumped by every change of the problem's structure (pins, frozen DOF, objects).
+    structure: u64,
     /// The frame budget is doubled this many times (see [`Session::solve_posture`]).
     budget_doublings: u32,
     standard: StandardIk,
     targets: Vec<IkTarget>,
-    measure_problem: PostureProblem,
-    grad: Vec<f64>,
+    standard_rows: Vec<Row>,
     skin_transforms: Vec<Affine3A>,
 }
 
@@ -492,7 +531,7 @@ fn point_label(spec: &PointSpec) -> String {
 }
 
 impl Session {
-    /// A standing avatar of `preset` in its neutral posture, with the default props.
+    /// A standing avatar of `preset` in its neutral posture, with the default table.
     pub fn new(preset: Preset) -> Result<Session, StageError> {
         let mut s = Scene::default_scene();
         s.problem.anthropometry = BodySpec::Preset {
@@ -501,13 +540,24 @@ impl Session {
         Session::from_scene(&s)
     }
 
-    /// The world a scene describes: its targets become pinned hot points (points that are
-    /// not among [`HOT_POINTS`] become new hot points), its planes and orientations fixed
-    /// constraints, its obstacles and props the environment.
+    /// The session a scene describes, with its avatar: its targets become pinned hot points
+    /// (points that are not among [`HOT_POINTS`] become new hot points), its planes and
+    /// orientations fixed constraints, its objects the environment.
     ///
     /// Errors: an unknown preset, DOF, point or segment name, a non-finite value (see
-    /// [`Scene::validate`] and [`optim::scene::Scene::compile`]).
+    /// [`Scene::validate`] and [`optim::scene::Scene::compile`]), `"balance": true` without a
+    /// standing foot.
     pub fn from_scene(scene: &Scene) -> Result<Session, StageError> {
+        Session::build(scene, true)
+    }
+
+    /// [`Session::from_scene`] without the avatar surface (no skinning): for faces that need
+    /// only the posture and its analyses (the command line, batch studies, Python).
+    pub fn headless(scene: &Scene) -> Result<Session, StageError> {
+        Session::build(scene, false)
+    }
+
+    fn build(scene: &Scene, with_avatar: bool) -> Result<Session, StageError> {
         scene.validate()?;
         let assess_options = scene.assess_options()?;
         let lift_spec = scene.lift_spec()?;
@@ -520,35 +570,41 @@ impl Session {
         forward_kinematics(m, &mut data, &q)?;
         let at_world =
             |r: &PointRef| data.world_from_joint[r.joint].transform_point3(r.point_in_joint);
-
+        let new_hot_point = |at: PointRef, spec: PointSpec, name: String, label: String| {
+            let foot = FootPoints::with_heel(m, &at);
+            HotPoint {
+                at,
+                spec,
+                name,
+                label,
+                pinned: false,
+                priority: Priority::Hard,
+                target: at_world(&at),
+                heading: foot.map_or(DVec3::X, |f| f.heading(&data)),
+                foot,
+                clearance_m: clearance(m, &at),
+            }
+        };
         let mut hot_points = Vec::with_capacity(HOT_POINTS.len() + p.targets.len());
         for spec in HOT_POINTS {
             let at = PointRef::named(m, spec.point)?;
-            let floor = match spec.floor_point {
-                Some(f) => Some(FloorContact {
-                    at: PointRef::named(m, f)?,
-                    offset: DVec3::ZERO,
-                }),
-                None => None,
-            };
-            hot_points.push(HotPoint {
+            hot_points.push(new_hot_point(
                 at,
-                spec: PointSpec {
+                PointSpec {
                     point: Some(spec.point.to_owned()),
                     ..PointSpec::default()
                 },
-                name: spec.point.to_owned(),
-                label: spec.label.to_owned(),
-                pinned: false,
-                target: at_world(&at),
-                floor,
-                clearance_m: clearance(m, &at),
-            });
+                spec.point.to_owned(),
+                spec.label.to_owned(),
+            ));
         }
         // Targets: the first constraints of the compiled problem, in the scene's order.
         for (k, t) in p.targets.iter().enumerate() {
-            let Some(PostureConstraint::Target { point, target, .. }) =
-                compiled.problem.constraints.get(k)
+            let Some(PostureConstraint::Target {
+                point,
+                target,
+                priority,
+            }) = compiled.problem.constraints.get(k)
             else {
                 return Err(invalid("a scene target did not compile to a target"));
             };
@@ -556,20 +612,17 @@ impl Session {
                 Some(i) => i,
                 None => {
                     let name = point_label(&t.at);
-                    hot_points.push(HotPoint {
-                        at: *point,
-                        spec: t.at.clone(),
-                        label: name.replace('_', " "),
-                        name,
-                        pinned: false,
-                        target: *target,
-                        floor: None,
-                        clearance_m: clearance(m, point),
-                    });
+                    hot_points.push(new_hot_point(
+                        *point,
+                        t.at.clone(),
+                        name.clone(),
+                        name.replace('_', " "),
+                    ));
                     hot_points.len() - 1
                 }
             };
             hot_points[i].pinned = true;
+            hot_points[i].priority = *priority;
             hot_points[i].target = *target;
         }
         let mut extras = SceneExtras {
@@ -579,7 +632,8 @@ impl Session {
             constraints: Vec::new(),
             kept: scene.kept.clone(),
             grasp: p.grasp.clone(),
-            balance: p.balance,
+            balance_required: scene.balance_required,
+            folder: scene.folder.clone(),
         };
         let rest = &compiled.problem.constraints
             [p.targets.len().min(compiled.problem.constraints.len())..];
@@ -591,6 +645,13 @@ impl Session {
                 format!("orientation: {}", o.segment)
             };
             extras.constraints.push((label, c.clone()));
+        }
+        let standing = hot_points.iter().any(|h| h.standing_foot().is_some());
+        if scene.balance_required && !(standing && scene.stance.balance) {
+            return Err(invalid(
+                "\"balance\": true needs a standing foot (an \"l_heel\" or \"r_heel\" target \
+                 with \"pin\": true)",
+            ));
         }
 
         let n = m.nv();
@@ -607,40 +668,41 @@ impl Session {
         }
         let settings = SolverSettings {
             app: scene.app,
+            stance: scene.stance,
             weights,
             vision,
             look_at: p.look_at.unwrap_or(DEFAULT_LOOK_AT),
             options: p.options.clone(),
             standard: IkOptions::default(),
         };
-        let mut measure_problem = PostureProblem::new(model.clone());
-        measure_problem.options.self_collision = false;
-        measure_problem.weights = MeasureWeights {
-            joint_displacement: 1.0,
-            discomfort: 1.0,
-            potential_energy: 1.0,
-            vision: 1.0,
-            head_tilt: 1.0,
+        let avatar = if with_avatar {
+            build_avatar(m)?
+        } else {
+            AvatarMesh::default()
         };
-        let balance_points = {
-            let mut d = Data::new(m);
-            forward_kinematics(m, &mut d, &m.neutral)?;
-            let at = |name: &str| -> Result<(PointRef, DVec3), StageError> {
-                let r = PointRef::named(m, name)?;
-                Ok((
-                    r,
-                    d.world_from_joint[r.joint].transform_point3(r.point_in_joint),
-                ))
-            };
-            let (pelvis, _) = at("pelvis")?;
-            let (c7, c7_x) = at("c7")?;
-            let (_, rh) = at("r_heel")?;
-            let (_, lh) = at("l_heel")?;
-            Some((pelvis, c7, c7_x.x - 0.5 * (rh.x + lh.x)))
+        let analyses = Analyses {
+            measures: MeasureValues::default(),
+            out_of_range: Vec::with_capacity(n),
+            torque_form: TorqueForm::Supported,
+            torques: vec![0.0; n],
+            supports: Vec::with_capacity(MAX_SUPPORTS),
+            support_forces: Vec::with_capacity(MAX_SUPPORTS),
+            joint_groups: JointGroups::new(m),
+            joint_torques: Vec::new(),
+            muscles: None,
+            assessment: None,
+            lift: None,
+            lift_spec,
+            assessor: ergonomics::Assessor::new(m, assess_options).ok(),
+            measure_evaluator: MeasureEvaluator::new(m),
+            body_supports: [Support {
+                joint: 0,
+                point_in_joint: DVec3::ZERO,
+            }; MAX_SUPPORTS],
+            forces: [DVec3::ZERO; MAX_SUPPORTS],
         };
-        let avatar = build_avatar(m)?;
         let mut w = Session {
-            balance_points,
+            back: BackReference::of(m).ok(),
             body: p.anthropometry.clone(),
             standard: StandardIk::new(m),
             data,
@@ -649,42 +711,30 @@ impl Session {
             skinned_positions: Vec::new(),
             skinned_normals: Vec::new(),
             hot_points,
-            props: scene.props.clone(),
-            obstacles: p.obstacles.clone(),
+            objects: scene.objects.clone(),
             frozen: compiled.problem.frozen.clone(),
             frozen_values,
             settings,
             last_solve: None,
-            measures: MeasureValues::default(),
-            out_of_range: Vec::new(),
+            residuals: Vec::new(),
             loads: compiled.point_loads(),
-            torques: vec![0.0; n],
-            joint_groups: JointGroups::new(m),
-            joint_torques: Vec::new(),
-            muscles: None,
-            assessment: None,
-            lift: None,
-            lift_spec,
-            assessor: ergonomics::Assessor::new(m, assess_options).ok(),
+            analyses,
             extras,
             advanced: None,
+            structure: 0,
             budget_doublings: 0,
             targets: Vec::with_capacity(2 * HOT_POINTS.len()),
-            measure_problem,
-            grad: vec![0.0; n],
+            standard_rows: Vec::with_capacity(2 * HOT_POINTS.len()),
             skin_transforms: Vec::new(),
             model,
         };
         w.update_kinematics()?;
-        for i in 0..w.hot_points.len() {
-            w.refresh_floor_offset(i);
-        }
         Ok(w)
     }
 
-    /// The scene of this world: body, posture, pinned hot points as targets, the scene's
-    /// planes, orientations and loads, look-at, weights, options, frozen DOF, obstacles and
-    /// props, with the given camera and display layers.
+    /// The scene of this session: body, posture, pinned hot points as targets (hard ones with
+    /// `"pin": true`), the scene's planes, orientations and loads, look-at, weights, options,
+    /// stance, frozen DOF and objects, with the given camera and display layers.
     pub fn to_scene(&self, camera: Option<OrbitCamera>, display: DisplayOptions) -> Scene {
         let m = &*self.model;
         let initial_posture = (0..m.nv())
@@ -698,7 +748,7 @@ impl Session {
             .map(|h| TargetSpec {
                 at: h.spec.clone(),
                 target: Some(h.target),
-                pin: false,
+                pin: h.priority == Priority::Hard,
             })
             .collect();
         let mut weights = self.settings.weights.clone();
@@ -727,16 +777,18 @@ impl Session {
                 objectives: weights,
                 options: self.settings.options.clone(),
                 frozen,
-                obstacles: self.obstacles.clone(),
+                obstacles: Vec::new(),
                 loads: self.extras.loads.clone(),
                 grasp: self.extras.grasp.clone(),
-                balance: self.extras.balance,
             },
+            objects: self.objects.clone(),
+            stance: self.settings.stance,
+            balance_required: self.extras.balance_required,
             camera,
-            props: self.props.clone(),
             display,
             app: self.settings.app,
             kept: self.extras.kept.clone(),
+            folder: self.extras.folder.clone(),
         }
     }
 
@@ -753,7 +805,7 @@ impl Session {
     pub fn set_body(&mut self, body: BodySpec) -> Result<(), StageError> {
         let mut scene = self.to_scene(None, DisplayOptions::default());
         scene.problem.anthropometry = body;
-        let mut w = Session::from_scene(&scene)?;
+        let mut w = Session::build(&scene, !self.avatar.positions.is_empty())?;
         w.settings = self.settings.clone();
         // Frozen DOF keep their values by name.
         w.frozen_values.clone_from(&w.q);
@@ -791,31 +843,39 @@ impl Session {
             }
         }
         self.update_kinematics()?;
+        let a = &mut self.analyses;
         for (i, k) in found {
             if let Some(&t) = tau_motion.get(k) {
-                self.torques[i] = t;
+                a.torques[i] = t;
             }
         }
-        self.joint_groups
-            .magnitudes(&self.torques, &mut self.joint_torques);
+        a.joint_groups.magnitudes(&a.torques, &mut a.joint_torques);
         self.pin_targets_here();
         self.last_solve = None;
         Ok(())
     }
 
-    /// Shows or hides the muscle overlay: the muscle sets are attached on first use and their
-    /// activations follow every posture while shown.
+    /// Shows or hides the muscle activations: the muscle sets are attached on first use and
+    /// their activations follow every posture while shown.
     pub fn set_muscles_shown(&mut self, shown: bool) {
-        match (shown, self.muscles.is_some()) {
+        let a = &mut self.analyses;
+        match (shown, a.muscles.is_some()) {
             (true, false) => {
-                self.muscles = crate::muscle_overlay::MuscleOverlay::new(&self.model);
-                if let Some(m) = &mut self.muscles {
-                    m.update(&self.model, &self.q, &self.torques);
+                a.muscles = crate::muscle_overlay::MuscleOverlay::new(&self.model);
+                if let Some(m) = &mut a.muscles {
+                    m.update_posed(&self.model, &self.data, &a.torques);
                 }
             }
-            (false, true) => self.muscles = None,
+            (false, true) => a.muscles = None,
             _ => {}
         }
+    }
+
+    /// The torques' form (standing on the feet, or hanging from the pelvis); the analyses are
+    /// refreshed.
+    pub fn set_torque_form(&mut self, form: TorqueForm) -> Result<(), StageError> {
+        self.analyses.torque_form = form;
+        self.update_kinematics()
     }
 
     /// The scene's grasp study (`"grasp"` block), if any.
@@ -836,7 +896,7 @@ impl Session {
 
     /// Goes back to `state` (posture, hot points, settings, frozen DOF) as it was, without
     /// solving. A state of another body (other DOF count or hot points on joints this model
-    /// lacks) is refused and the world is unchanged.
+    /// lacks) is refused and the session is unchanged.
     pub fn restore(&mut self, state: &PoseState) -> Result<(), StageError> {
         let n = self.model.nv();
         if state.q.len() != n
@@ -854,41 +914,79 @@ impl Session {
         self.frozen.clone_from(&state.frozen);
         self.frozen_values.clone_from(&state.frozen_values);
         self.last_solve = None;
+        self.structure_changed();
         self.update_kinematics()
     }
 
-    /// Forward kinematics, skinning and the measures for the current `q`.
+    /// Marks the problem's structure as changed: the next frame rebuilds it.
+    pub fn structure_changed(&mut self) {
+        self.structure = self.structure.wrapping_add(1);
+    }
+
+    /// The contact points the body stands on: the standing feet's heels and sole points.
+    fn standing_feet(&self) -> ([Option<StandingFoot>; 2], usize) {
+        let mut out = [None; 2];
+        let mut n = 0;
+        for f in self.hot_points.iter().filter_map(HotPoint::standing_foot) {
+            if n < 2 {
+                out[n] = Some(f);
+                n += 1;
+            }
+        }
+        (out, n)
+    }
+
+    /// Forward kinematics of the current `q`, every analysis from it, and the skinned avatar.
+    /// Allocates nothing once the buffers have their sizes.
     pub fn update_kinematics(&mut self) -> Result<(), StageError> {
         forward_kinematics(&self.model, &mut self.data, &self.q)?;
-        // The body stands on its pinned feet (heel and ball of each): their contact forces
-        // take the floating base's wrench, so the legs carry the body ([`skeleton::support`]).
-        let mut supports = [BodySupport {
-            joint: 0,
-            point_in_joint: DVec3::ZERO,
-        }; MAX_SUPPORTS];
+        let (feet, n_feet) = self.standing_feet();
+        let a = &mut self.analyses;
         let mut n = 0;
-        for h in self.hot_points.iter().filter(|h| h.pinned) {
-            if let Some(f) = h.floor
-                && n + 2 <= MAX_SUPPORTS
-            {
-                for at in [h.at, f.at] {
-                    supports[n] = BodySupport {
-                        joint: at.joint,
-                        point_in_joint: at.point_in_joint,
-                    };
-                    n += 1;
+        if a.torque_form == TorqueForm::Supported {
+            for f in feet[..n_feet].iter().flatten() {
+                for at in f.points.contacts() {
+                    if n < MAX_SUPPORTS {
+                        a.body_supports[n] = Support {
+                            joint: at.joint,
+                            point_in_joint: at.point_in_joint,
+                        };
+                        n += 1;
+                    }
                 }
             }
         }
-        let mut forces = [DVec3::ZERO; MAX_SUPPORTS];
+        if a.supports.len() != n
+            || a.supports
+                .iter()
+                .zip(&a.body_supports)
+                .any(|((p, _), s)| p.joint != s.joint || p.point_in_joint != s.point_in_joint)
+        {
+            // A new set of supports (a foot pinned or freed): names for the reports.
+            a.supports.clear();
+            for s in &a.body_supports[..n] {
+                let at = PointRef {
+                    joint: s.joint,
+                    point_in_joint: s.point_in_joint,
+                };
+                let name = self
+                    .model
+                    .points
+                    .iter()
+                    .find(|p| p.joint == s.joint && p.point_in_joint == s.point_in_joint)
+                    .map_or_else(String::new, |p| p.name.clone());
+                a.supports.push((at, name));
+            }
+        }
+        let mut n_used = n;
         if supported_static_torques(
             &self.model,
             &mut self.data,
             &self.q,
             &self.loads,
-            &supports[..n],
-            &mut forces,
-            &mut self.torques,
+            &a.body_supports[..n],
+            &mut a.forces,
+            &mut a.torques,
         )
         .is_err()
         {
@@ -898,63 +996,62 @@ impl Session {
                 &mut self.data,
                 &self.q,
                 &self.loads,
-                &mut self.torques,
+                &mut a.torques,
             )?;
+            n_used = 0;
         }
-        self.joint_groups
-            .magnitudes(&self.torques, &mut self.joint_torques);
-        if let Some(m) = &mut self.muscles {
-            m.update(&self.model, &self.q, &self.torques);
+        a.support_forces.clear();
+        a.support_forces.extend_from_slice(&a.forces[..n]);
+        if n_used == 0 {
+            a.support_forces.iter_mut().for_each(|f| *f = DVec3::ZERO);
         }
-        if let Some(a) = &mut self.assessor {
-            a.set_supports(&supports[..n]);
-            match a.assess(&self.model, &self.q, &self.loads) {
-                Ok(r) => match &mut self.assessment {
+        a.joint_groups.magnitudes(&a.torques, &mut a.joint_torques);
+        if let Some(m) = &mut a.muscles {
+            m.update_posed(&self.model, &self.data, &a.torques);
+        }
+        if let Some(assessor) = &mut a.assessor {
+            assessor.set_supports(&a.body_supports[..n]);
+            match assessor.assess_posed(
+                &self.model,
+                &self.data,
+                &self.q,
+                &self.loads,
+                &a.torques,
+                &a.forces[..n],
+            ) {
+                Ok(r) => match &mut a.assessment {
                     Some(dst) => dst.clone_from(r),
-                    None => self.assessment = Some(r.clone()),
+                    None => a.assessment = Some(r.clone()),
                 },
-                Err(_) => self.assessment = None,
+                Err(_) => a.assessment = None,
             }
         }
-        if let Some(spec) = &self.lift_spec {
-            self.lift = Some(
+        if let Some(spec) = &a.lift_spec {
+            a.lift = Some(
                 ergonomics::niosh::lift_point_of_posture(&self.model, &self.data)
                     .and_then(|here| spec.evaluate(here))
                     .map_err(|e| e.to_string()),
             );
         }
+        a.measures = a.measure_evaluator.evaluate(
+            &self.model,
+            &self.data,
+            &self.q,
+            Some(self.settings.look_at),
+        );
+        let m = &*self.model;
+        a.out_of_range.clear();
+        a.out_of_range.extend(
+            (0..m.nv()).filter(|&i| self.q[i] < m.lower[i] - 1e-6 || self.q[i] > m.upper[i] + 1e-6),
+        );
         self.skin();
-        self.evaluate_measures();
         Ok(())
     }
 
-    fn evaluate_measures(&mut self) {
-        let p = &mut self.measure_problem;
-        p.look_at = Some(self.settings.look_at);
-        let mut f = 0.0;
-        if p.prepare(&self.q).is_ok()
-            && p.evaluate(
-                &self.q,
-                false,
-                &mut f,
-                &mut self.grad,
-                &mut [],
-                &mut [],
-                &mut [],
-                &mut [],
-            )
-            .is_ok()
-        {
-            self.measures = p.measures;
-        }
-        let m = &*self.model;
-        self.out_of_range.clear();
-        self.out_of_range.extend(
-            (0..m.nv()).filter(|&i| self.q[i] < m.lower[i] - 1e-6 || self.q[i] > m.upper[i] + 1e-6),
-        );
-    }
-
     fn skin(&mut self) {
+        if self.avatar.positions.is_empty() {
+            return;
+        }
         skinning_transforms(
             &self.model,
             &self.data,
@@ -1011,36 +1108,38 @@ impl Session {
         Some(self.data.world_from_joint[p.joint].transform_point3(p.point_in_joint))
     }
 
-    fn refresh_floor_offset(&mut self, i: usize) {
-        let Some(f) = self.hot_points[i].floor else {
-            return;
-        };
-        let ball = self.point_position(&f.at);
-        let h = &mut self.hot_points[i];
-        if let Some(fl) = &mut h.floor {
-            fl.offset = ball - h.target;
-        }
-    }
-
-    /// Pins hot point `i` where it is now (or frees it). A pinned foot keeps its ball on the
-    /// floor where it is now.
+    /// Pins hot point `i` hard where it is now (or frees it). A pinned heel makes its foot
+    /// stand on the floor there, heading as it does now.
     pub fn set_pinned(&mut self, i: usize, pinned: bool) {
         if i >= self.hot_points.len() {
             return;
         }
         let p = self.hot_point_position(i);
+        let heading = self.hot_points[i].foot.map(|f| f.heading(&self.data));
         let h = &mut self.hot_points[i];
+        let changed = h.pinned != pinned || (pinned && h.priority != Priority::Hard);
         h.pinned = pinned;
+        h.priority = Priority::Hard;
         h.target = p;
-        self.refresh_floor_offset(i);
+        if let Some(d) = heading {
+            h.heading = d;
+        }
+        if changed {
+            self.structure_changed();
+        }
     }
 
-    /// Moves every target to where its point is now (after a slider edit or a reset).
+    /// Moves every target to where its point is now (after a slider edit or a reset); the
+    /// feet's headings follow.
     pub fn pin_targets_here(&mut self) {
         for i in 0..self.hot_points.len() {
             let p = self.hot_point_position(i);
-            self.hot_points[i].target = p;
-            self.refresh_floor_offset(i);
+            let heading = self.hot_points[i].foot.map(|f| f.heading(&self.data));
+            let h = &mut self.hot_points[i];
+            h.target = p;
+            if let Some(d) = heading {
+                h.heading = d;
+            }
         }
     }
 
@@ -1069,12 +1168,14 @@ impl Session {
                 self.frozen_values[i] = self.q[i];
             }
         }
+        self.structure_changed();
     }
 
     /// Neutral posture, targets moved to the new point positions.
     pub fn reset_posture(&mut self) -> Result<(), StageError> {
         self.q.clone_from(&self.model.neutral);
         self.frozen_values.clone_from(&self.model.neutral);
+        self.structure_changed();
         self.update_kinematics()?;
         self.pin_targets_here();
         self.last_solve = None;
@@ -1087,70 +1188,91 @@ impl Session {
         if dof < self.q.len() && value.is_finite() {
             self.q[dof] = value.clamp(self.model.lower[dof], self.model.upper[dof]);
             self.frozen_values[dof] = self.q[dof];
+            if self.frozen[dof] {
+                self.structure_changed();
+            }
             self.update_kinematics()?;
             self.pin_targets_here();
         }
         Ok(())
     }
 
-    /// The obstacles the advanced IK avoids: with environment collision on, the scene's
-    /// obstacles and every prop as a box.
+    /// Adds an object to the scene (drawn; avoided if it collides).
+    pub fn add_object(&mut self, object: SceneObject) {
+        self.objects.push(object);
+        self.structure_changed();
+    }
+
+    /// Removes object `k`; returns it, if it existed.
+    pub fn remove_object(&mut self, k: usize) -> Option<SceneObject> {
+        (k < self.objects.len()).then(|| {
+            self.structure_changed();
+            self.objects.remove(k)
+        })
+    }
+
+    /// The shapes the advanced IK avoids: with environment collision on, those of every
+    /// colliding object.
     pub fn solver_obstacles(&self) -> Vec<Obstacle> {
         if !self.settings.app.environment_collision {
             return Vec::new();
         }
-        let mut v = self.obstacles.clone();
-        v.extend(self.props.iter().map(BoxProp::obstacle));
-        v
+        self.objects
+            .iter()
+            .filter(|o| o.collide)
+            .flat_map(|o| o.shapes.iter().cloned())
+            .collect()
     }
 
-    fn slots(&self) -> Vec<Slot> {
-        let mut slots =
-            Vec::with_capacity(3 * self.hot_points.len() + self.extras.constraints.len());
-        for (i, h) in self.hot_points.iter().enumerate() {
-            if !h.pinned {
-                continue;
+    /// The posture problem of the session's current state, and what each of its
+    /// constraints stands for: the one compiler of every face (see the module docs). The
+    /// balance polygon is made at the current posture.
+    pub fn build_problem(&self) -> (PostureProblem, Vec<Row>) {
+        let mut p = PostureProblem::new(self.model.clone());
+        let mut rows = Vec::with_capacity(4 * self.hot_points.len() + 4);
+        let stance = self.settings.stance;
+        for (i, h) in self.hot_points.iter().enumerate().filter(|(_, h)| h.pinned) {
+            rows.push(Row::Target(i));
+            if h.standing_foot().is_some() {
+                rows.extend(
+                    FootRow::all(stance.feet_flat)
+                        .iter()
+                        .map(|&r| Row::Foot(i, r)),
+                );
             }
-            slots.push(Slot::Target(i));
-            if let (true, Some(f)) = (self.settings.app.feet_flat, h.floor) {
-                slots.push(Slot::FloorHeight(i));
-                if f.offset.truncate().length() > 1e-3 {
-                    slots.push(Slot::FloorSide(i));
+        }
+        let (feet, n_feet) = self.standing_feet();
+        if n_feet > 0 {
+            for (i, h) in self.hot_points.iter().enumerate() {
+                if h.foot.is_some() && h.standing_foot().is_none() {
+                    rows.extend(FootPoints::FREE_ROWS.map(|r| Row::FreeFoot(i, r)));
                 }
             }
         }
-        slots.extend((0..self.extras.constraints.len()).map(Slot::Scene));
-        if self.settings.app.balance && self.balance_points.is_some() && self.support().is_some() {
-            if self.support_balance().is_some() {
-                // Both feet pinned: the centre-of-pressure rows hold the balance
-                // ([`Session::support_balance`]); the upper back's lean rows stay planes.
-                slots.extend(UPPER_BACK_ROWS.map(Slot::Balance));
-            } else {
-                slots.extend((0..BALANCE_ROWS.len()).map(Slot::Balance));
+        rows.extend((0..self.extras.constraints.len()).map(Row::Scene));
+        if stance.balance && n_feet > 0 {
+            let feet: Vec<StandingFoot> = feet.iter().flatten().copied().collect();
+            p.balance = balance_over(&self.data, &feet, self.balance_loads());
+            if p.balance.is_some() && self.back.is_some() {
+                rows.extend(BackRow::ALL.map(Row::Back));
             }
         }
-        slots
+        p.constraints = rows.iter().map(|&r| self.row_constraint(r)).collect();
+        p.obstacles = self.solver_obstacles();
+        let s = &self.settings;
+        p.look_at = s.vision.then_some(s.look_at);
+        p.weights = s.weights.clone();
+        if !s.vision {
+            p.weights.vision = 0.0;
+        }
+        p.options = s.options.clone();
+        p.frozen.clone_from(&self.frozen);
+        p.frozen_values.clone_from(&self.frozen_values);
+        (p, rows)
     }
 
-    /// The static balance of the advanced IK when [`AppSettings::balance`] is on and the
-    /// pinned feet span an area: the centre of pressure of the body weight and the scene's
-    /// loads inside the hull of the pinned heels and balls of the feet (where they are at
-    /// `q`; the pins and the feet-flat planes hold them),
-    /// shrunk by [`optim::posture::BALANCE_MARGIN_M`]. `None` otherwise (one foot pinned: the
-    /// plane rows of [`BALANCE_ROWS`] approximate it).
-    fn support_balance(&self) -> Option<Balance> {
-        if !self.settings.app.balance {
-            return None;
-        }
-        let mut points = Vec::with_capacity(4);
-        for h in self.hot_points.iter().filter(|h| h.pinned) {
-            if let Some(f) = h.floor {
-                points.push(h.at);
-                points.push(f.at);
-            }
-        }
-        let loads = self
-            .loads
+    fn balance_loads(&self) -> Vec<(PointRef, DVec3)> {
+        self.loads
             .iter()
             .map(|l| {
                 (
@@ -1161,217 +1283,169 @@ impl Session {
                     l.force_in_world,
                 )
             })
-            .collect();
-        Balance::on_supports(&self.data, &points, optim::posture::BALANCE_MARGIN_M, loads)
+            .collect()
     }
 
-    /// The support of the pinned feet (hot points with a floor contact), if any is pinned.
-    fn support(&self) -> Option<Support> {
-        let feet: Vec<(DVec3, DVec3)> = self
-            .hot_points
-            .iter()
-            .filter(|h| h.pinned)
-            .filter_map(|h| h.floor.map(|f| (h.target, h.target + f.offset)))
-            .collect();
-        if feet.is_empty() {
-            return None;
-        }
-        let k = feet.len() as f64;
-        let heel = feet.iter().map(|f| f.0).sum::<DVec3>() / k;
-        let ball = feet.iter().map(|f| f.1).sum::<DVec3>() / k;
-        let forward = (ball - heel).with_z(0.0).try_normalize()?;
-        let left = DVec3::Z.cross(forward);
-        let half_width = feet
-            .iter()
-            .map(|f| (f.0 - heel).dot(left).abs())
-            .fold(0.0, f64::max);
-        Some(Support {
-            origin: heel,
-            forward,
-            left,
-            half_width,
-            length: (ball - heel).dot(forward),
-        })
-    }
-
-    /// The constraint a slot stands for, at the current targets.
-    fn constraint(&self, slot: Slot) -> PostureConstraint {
-        let floor = |i: usize| {
-            let h = &self.hot_points[i];
-            let f = h.floor.unwrap_or(FloorContact {
-                at: h.at,
-                offset: DVec3::ZERO,
-            });
-            (f.at, h.target + f.offset, f.offset)
-        };
-        match slot {
-            Slot::Target(i) => PostureConstraint::Target {
-                point: self.hot_points[i].at,
-                target: self.hot_points[i].target,
-                // Pinned points hold at the expense of the dragged one when both cannot be met.
-                priority: if self.hot_points[i].pinned {
-                    optim::posture::Priority::Hard
-                } else {
-                    optim::posture::Priority::Soft
-                },
+    /// The constraint a row stands for, at the current targets. Allocates nothing.
+    fn row_constraint(&self, row: Row) -> PostureConstraint {
+        let stance = self.settings.stance;
+        match row {
+            Row::Target(i) => {
+                let h = &self.hot_points[i];
+                PostureConstraint::Target {
+                    point: h.at,
+                    target: h.target,
+                    priority: h.priority,
+                }
+            }
+            Row::Foot(i, r) => match self.hot_points[i].standing_foot() {
+                Some(f) => f.row(r, stance.feet_flat),
+                None => PostureConstraint::target(self.hot_points[i].at, self.hot_points[i].target),
             },
-            Slot::FloorHeight(i) => {
-                let (point, x, _) = floor(i);
-                PostureConstraint::Plane {
-                    point,
-                    normal: DVec3::Z,
-                    offset: x.z,
-                    side: PlaneSide::On,
+            Row::FreeFoot(i, r) => {
+                let (feet, _) = self.standing_feet();
+                let floor = feet
+                    .iter()
+                    .flatten()
+                    .map(|f| f.heel_target.z)
+                    .fold(f64::INFINITY, f64::min);
+                match self.hot_points[i].foot {
+                    Some(f) if floor.is_finite() => f.free_row(r, floor),
+                    _ => {
+                        PostureConstraint::target(self.hot_points[i].at, self.hot_points[i].target)
+                    }
                 }
             }
-            Slot::FloorSide(i) => {
-                let (point, x, offset) = floor(i);
-                let normal = DVec3::Z
-                    .cross(offset.with_z(0.0))
-                    .try_normalize()
-                    .unwrap_or(DVec3::Y);
-                PostureConstraint::Plane {
-                    point,
-                    normal,
-                    offset: normal.dot(x),
-                    side: PlaneSide::On,
+            Row::Scene(k) => self.extras.constraints[k].1.clone(),
+            Row::Back(r) => {
+                let (feet, _) = self.standing_feet();
+                match &self.back {
+                    Some(b) => b.row(r, &feet),
+                    None => PostureConstraint::target(self.hot_points[0].at, DVec3::ZERO),
                 }
             }
-            Slot::Scene(k) => self.extras.constraints[k].1.clone(),
-            Slot::Balance(k) => {
-                let (name, bound, _) = BALANCE_ROWS[k % BALANCE_ROWS.len()];
-                let (pelvis, c7, back) = self.balance_points.unwrap_or((
-                    self.hot_points[0].at,
-                    self.hot_points[0].at,
-                    0.0,
-                ));
-                let point = if name == "pelvis" { pelvis } else { c7 };
-                let s = self.support().unwrap_or(Support {
-                    origin: DVec3::ZERO,
-                    forward: DVec3::X,
-                    left: DVec3::Y,
-                    half_width: 0.0,
-                    length: 0.0,
+            // The standard IK's rows are not constraints of the posture problem.
+            Row::StandardBall(i) => {
+                PostureConstraint::target(self.hot_points[i].at, self.hot_points[i].target)
+            }
+        }
+    }
+
+    /// What a row stands for, as the residual lists name it.
+    pub fn row_label(&self, row: Row) -> String {
+        match row {
+            Row::Target(i) => self.hot_points[i].label.clone(),
+            Row::Foot(i, r) | Row::FreeFoot(i, r) => {
+                format!("{}: {}", self.hot_points[i].label, r.label())
+            }
+            Row::Scene(k) => self.extras.constraints[k].0.clone(),
+            Row::Back(r) => r.label().to_owned(),
+            Row::StandardBall(i) => format!("{}: ball on the floor", self.hot_points[i].label),
+        }
+    }
+
+    /// Solves the posture to the end from the current posture: the whole solve every face
+    /// shares (see the module docs). The advanced IK runs [`optim::ik::solve_posture`] on
+    /// [`Session::build_problem`] with the default solver options; the standard IK runs its
+    /// frames until it stops improving. Then the analyses are refreshed.
+    pub fn solve_cold(&mut self) -> Result<ColdSolve, StageError> {
+        match self.settings.app.solver {
+            SolverKind::Advanced => {
+                let (problem, rows) = self.build_problem();
+                let (sol, problem) = solve_posture(problem, &self.q, SqpOptions::default());
+                if sol.q.iter().all(|v| v.is_finite()) {
+                    self.q.clone_from(&sol.q);
+                }
+                self.update_kinematics()?;
+                self.residuals.clear();
+                for (r, c) in sol.residuals.iter().zip(&rows) {
+                    self.residuals.push(Residual {
+                        row: *c,
+                        kind: constraint_kind(&problem.constraints[r.constraint]),
+                        value: r.residual,
+                    });
+                }
+                let balance = problem.balance.as_ref().map(|b| {
+                    let cop = b.centre_of_pressure(&self.model, &problem.data);
+                    BalanceState {
+                        centre_of_pressure_m: cop.map(|c| c.to_array()),
+                        margin_m: cop.map(|c| b.margin(&problem.data, c)),
+                        shrunk_by_m: optim::posture::BALANCE_MARGIN_M,
+                    }
                 });
-                // In the half-space normal . x >= normal . origin + bound.
-                let (normal, bound) = match bound {
-                    Bound::Heels => (s.forward, 0.0),
-                    Bound::Balls => (-s.forward, -s.length),
-                    Bound::Right => (s.left, -s.half_width),
-                    Bound::Left => (-s.left, -s.half_width),
-                    Bound::Back => (s.forward, back - BACK_MARGIN_M),
+                let summary = SolveSummary {
+                    solver: SolverKind::Advanced,
+                    status: SolveStatus::of(sol.report.status),
+                    iterations: sol.report.iterations,
+                    secs: sol.report.secs,
+                    objective: sol.report.objective,
+                    max_violation: sol.report.max_violation,
+                    max_target_residual_m: self.max_target_distance(),
                 };
-                PostureConstraint::Plane {
-                    point,
-                    normal,
-                    offset: normal.dot(s.origin) + bound,
-                    side: PlaneSide::Above,
+                self.last_solve = Some(summary);
+                // The frame solver starts again from here.
+                self.advanced = None;
+                Ok(ColdSolve {
+                    summary,
+                    report: Some(sol.report),
+                    balance,
+                })
+            }
+            SolverKind::Standard => {
+                let mut best = f64::MAX;
+                let (mut iterations, mut secs) = (0, 0.0);
+                let mut last = None;
+                for _ in 0..SOLVE_ROUNDS {
+                    let r = self.solve_standard()?;
+                    self.update_kinematics()?;
+                    iterations += r.iterations;
+                    secs += r.secs;
+                    let done = r.status.finished() || r.max_target_residual_m >= best - 1e-6;
+                    best = best.min(r.max_target_residual_m);
+                    last = Some(r);
+                    if done {
+                        break;
+                    }
                 }
+                let summary = SolveSummary {
+                    iterations,
+                    secs,
+                    ..last.unwrap_or(SolveSummary {
+                        solver: SolverKind::Standard,
+                        status: SolveStatus::NoTargets,
+                        iterations: 0,
+                        secs: 0.0,
+                        objective: f64::NAN,
+                        max_violation: 0.0,
+                        max_target_residual_m: 0.0,
+                    })
+                };
+                self.last_solve = Some(summary);
+                Ok(ColdSolve {
+                    summary,
+                    report: None,
+                    balance: None,
+                })
             }
         }
-    }
-
-    fn slot_label(&self, slot: Slot) -> (String, Option<usize>) {
-        match slot {
-            Slot::Target(i) => (self.hot_points[i].label.clone(), Some(i)),
-            Slot::FloorHeight(i) => (
-                format!("{}: ball on the floor", self.hot_points[i].label),
-                None,
-            ),
-            Slot::FloorSide(i) => (format!("{}: not turned", self.hot_points[i].label), None),
-            Slot::Scene(k) => (self.extras.constraints[k].0.clone(), None),
-            Slot::Balance(k) => (BALANCE_ROWS[k % BALANCE_ROWS.len()].2.to_owned(), None),
-        }
-    }
-
-    fn structure_key(&self) -> StructureKey {
-        let s = &self.settings;
-        StructureKey {
-            slots: self.slots(),
-            weights: s.weights.clone(),
-            vision: s.vision,
-            options: s.options.clone(),
-            obstacles: self.solver_obstacles(),
-            frozen: self.frozen.clone(),
-            frozen_values: self.frozen_values.clone(),
-            balance_edges: self.support_balance().map_or(0, |b| b.rows()),
-        }
-    }
-
-    fn build_problem(&self, key: &StructureKey) -> PostureProblem {
-        let mut p = PostureProblem::new(self.model.clone());
-        p.constraints = key.slots.iter().map(|&s| self.constraint(s)).collect();
-        p.obstacles.clone_from(&key.obstacles);
-        p.look_at = key.vision.then_some(self.settings.look_at);
-        p.weights = key.weights.clone();
-        if !key.vision {
-            p.weights.vision = 0.0;
-        }
-        p.options = key.options.clone();
-        p.frozen.clone_from(&key.frozen);
-        p.frozen_values.clone_from(&key.frozen_values);
-        if key.balance_edges > 0 {
-            p.balance = self.support_balance();
-        }
-        p
     }
 
     /// Targets changed -> new posture: one frame of the selected solver from the current
-    /// posture towards the pinned hot points' targets, then the avatar is re-skinned. The
-    /// advanced IK's solve is warm-started and stops at the frame budget; call it again on
-    /// later frames while [`SolveStatus::finished`] is false. When a frame cut short leaves
-    /// the posture unchanged (the solver keeps a feasible start over the infeasible iterates
-    /// it had time for), the next frame's budget doubles, up to [`MAX_FRAME_BUDGET_US`]; it
-    /// returns to the setting once a frame finishes.
+    /// posture towards the pinned hot points' targets, then the analyses and the avatar are
+    /// refreshed. The advanced IK's solve is warm-started and stops at the frame budget; call
+    /// it again on later frames while [`SolveStatus::finished`] is false. When a frame cut
+    /// short leaves the posture unchanged (the solver keeps a feasible start over the
+    /// infeasible iterates it had time for), the next frame's budget doubles, up to
+    /// [`MAX_FRAME_BUDGET_US`]; it returns to the setting once a frame finishes. While only
+    /// targets move, a frame allocates nothing.
     pub fn solve_posture(&mut self) -> Result<SolveSummary, StageError> {
         let summary = match self.settings.app.solver {
             SolverKind::Advanced => self.solve_advanced(),
             SolverKind::Standard => self.solve_standard()?,
         };
         self.update_kinematics()?;
-        self.last_solve = Some(summary.clone());
+        self.last_solve = Some(summary);
         Ok(summary)
-    }
-
-    /// Solves the posture to the end, as the app does over its frames: repeated
-    /// [`Session::solve_posture`] calls with a generous time budget until the solver finishes
-    /// (converged, unreachable, failed) or `max_rounds` rounds have run. Nothing to solve
-    /// (every pinned point on its target, no scene constraints) returns `None`; otherwise the
-    /// last round's summary with the iterations and seconds of all rounds.
-    pub fn solve_fully(&mut self, max_rounds: usize) -> Result<Option<SolveSummary>, StageError> {
-        if !self.needs_solve() {
-            return Ok(None);
-        }
-        let budget = self.settings.app.frame_budget_us;
-        self.settings.app.frame_budget_us = 500_000;
-        let mut last: Option<SolveSummary> = None;
-        let mut best = f64::MAX;
-        let (mut iterations, mut secs) = (0, 0.0);
-        for _ in 0..max_rounds.max(1) {
-            let r = match self.solve_posture() {
-                Ok(r) => r,
-                Err(e) => {
-                    self.settings.app.frame_budget_us = budget;
-                    return Err(e);
-                }
-            };
-            let done = r.status.finished()
-                || (r.solver == SolverKind::Standard && r.max_target_residual_m() >= best - 1e-6);
-            best = best.min(r.max_target_residual_m());
-            iterations += r.iterations;
-            secs += r.secs;
-            last = Some(r);
-            if done {
-                break;
-            }
-        }
-        self.settings.app.frame_budget_us = budget;
-        // The summary of the last round with the iterations and time of all of them.
-        Ok(last.map(|r| SolveSummary {
-            iterations,
-            secs,
-            ..r
-        }))
     }
 
     /// Moves hot point `i`'s target to `target` as a drag does. With environment collision on,
@@ -1383,10 +1457,15 @@ impl Session {
         }
         let c = self.hot_points[i].clearance_m;
         let from = self.hot_points[i].target;
-        let obstacles = self.solver_obstacles();
-        let blocking = |p: DVec3| {
-            obstacles
+        let collide = self.settings.app.environment_collision;
+        let shapes = || {
+            self.objects
                 .iter()
+                .filter(|o| collide && o.collide)
+                .flat_map(|o| o.shapes.iter())
+        };
+        let blocking = |p: DVec3| {
+            shapes()
                 .map(|o| signed_distance(o, p))
                 .find(|(d, _)| *d < c)
         };
@@ -1403,7 +1482,7 @@ impl Session {
             }
             None
         };
-        let t = if c <= 0.0 || obstacles.is_empty() || blocking(from).is_some() {
+        let t = if c <= 0.0 || shapes().next().is_none() || blocking(from).is_some() {
             target
         } else {
             match first_block(from, target) {
@@ -1417,52 +1496,27 @@ impl Session {
         self.hot_points[i].target = t;
     }
 
-    /// Moves the pinned targets out of the solver's obstacles by their clearance, so that a
-    /// hand dragged into the table rests on it instead of asking for the impossible.
-    fn keep_targets_outside_obstacles(&mut self) {
-        let obstacles = self.solver_obstacles();
-        if obstacles.is_empty() {
-            return;
-        }
-        for h in self
-            .hot_points
-            .iter_mut()
-            .filter(|h| h.pinned && h.clearance_m > 0.0)
-        {
-            for _ in 0..3 {
-                let mut moved = false;
-                for o in &obstacles {
-                    let (d, n) = signed_distance(o, h.target);
-                    if d < h.clearance_m && n.is_finite() {
-                        h.target += n * (h.clearance_m - d + 1e-4);
-                        moved = true;
-                    }
-                }
-                if !moved {
-                    break;
-                }
-            }
-        }
-    }
-
     fn solve_advanced(&mut self) -> SolveSummary {
-        self.keep_targets_outside_obstacles();
-        let key = self.structure_key();
         let budget = (self.settings.app.frame_budget_us.max(1) << self.budget_doublings)
             .min(MAX_FRAME_BUDGET_US.max(self.settings.app.frame_budget_us));
         let rebuild = match &self.advanced {
-            Some(a) => a.key != key,
+            Some(a) => a.structure != self.structure || !a.settings.matches(&self.settings),
             None => true,
         };
+        let (feet, _) = self.standing_feet();
         if rebuild {
-            let p = self.build_problem(&key);
+            let (p, rows) = self.build_problem();
+            let settings = SettingsKey::of(&self.settings);
             match &mut self.advanced {
                 Some(a) => {
                     *a.session.problem_mut() = p;
                     a.session.structure_changed();
                     a.session.set_posture(&self.q);
                     a.synced_q.clone_from(&self.q);
-                    a.key = key;
+                    a.rows = rows;
+                    a.structure = self.structure;
+                    a.settings = settings;
+                    a.feet = feet;
                 }
                 None => {
                     let session = IkSession::new(
@@ -1475,23 +1529,26 @@ impl Session {
                     );
                     self.advanced = Some(Advanced {
                         session,
-                        key,
+                        rows,
+                        structure: self.structure,
+                        settings,
+                        feet,
                         synced_q: self.q.clone(),
                     });
                 }
             }
         }
-        let constraints: Vec<PostureConstraint> = match &self.advanced {
-            Some(a) => a.key.slots.iter().map(|&s| self.constraint(s)).collect(),
-            None => Vec::new(),
-        };
-        let (labels, owners): (Vec<String>, Vec<Option<usize>>) = match &self.advanced {
-            Some(a) => a.key.slots.iter().map(|&s| self.slot_label(s)).unzip(),
-            None => (Vec::new(), Vec::new()),
+        // The standing feet moved (a dragged foot): a new balance polygon (allocates; the
+        // edge count may change, which changes the structure).
+        let new_balance = match &self.advanced {
+            Some(a) if a.feet != feet && self.settings.stance.balance => {
+                let list: Vec<StandingFoot> = feet.iter().flatten().copied().collect();
+                Some(balance_over(&self.data, &list, self.balance_loads()))
+            }
+            _ => None,
         };
         let look_at = self.settings.vision.then_some(self.settings.look_at);
-        let balance = self.support_balance();
-        let Some(a) = self.advanced.as_mut() else {
+        let Some(mut a) = self.advanced.take() else {
             return SolveSummary {
                 solver: SolverKind::Advanced,
                 status: SolveStatus::Failed,
@@ -1499,7 +1556,7 @@ impl Session {
                 secs: 0.0,
                 objective: f64::NAN,
                 max_violation: f64::NAN,
-                residuals: Vec::new(),
+                max_target_residual_m: f64::NAN,
             };
         };
         // The posture was changed elsewhere (sliders, reset, the standard IK): start from it.
@@ -1508,18 +1565,20 @@ impl Session {
         }
         a.session.set_budget_us(budget);
         {
-            // Moving targets, plane offsets and the look-at point change no structure.
+            // Moving targets, floor offsets and the look-at point change no structure.
             let p = a.session.problem_mut();
-            for (dst, c) in p.constraints.iter_mut().zip(constraints) {
-                *dst = c;
+            for (dst, &row) in p.constraints.iter_mut().zip(&a.rows) {
+                *dst = self.row_constraint(row);
             }
             p.look_at = look_at;
-            // The feet's targets and the loads move the support polygon, not its edge count
-            // (in the structure key).
-            if let (Some(dst), Some(b)) = (p.balance.as_mut(), balance)
-                && dst.rows() == b.rows()
-            {
-                *dst = b;
+            if let Some(b) = new_balance {
+                let same_rows =
+                    p.balance.as_ref().map(Balance::rows) == b.as_ref().map(Balance::rows);
+                p.balance = b;
+                a.feet = feet;
+                if !same_rows {
+                    a.session.structure_changed();
+                }
             }
         }
         let report = a.session.solve_frame();
@@ -1534,40 +1593,36 @@ impl Session {
             0
         };
         self.q.copy_from_slice(a.session.posture());
-        a.synced_q.clone_from(&self.q);
-        let residuals = a
-            .session
-            .residuals()
-            .into_iter()
-            .map(|r| Residual {
-                label: labels.get(r.constraint).cloned().unwrap_or_default(),
-                hot_point: owners.get(r.constraint).copied().flatten(),
-                value: r.residual,
-            })
-            .collect();
-        let status = match report.status {
-            SqpStatus::Converged => SolveStatus::Converged,
-            SqpStatus::TimeLimit | SqpStatus::MaxIterations | SqpStatus::Cancelled => {
-                SolveStatus::Working
+        a.synced_q.copy_from_slice(&self.q);
+        self.advanced = Some(a);
+        // Residuals at the new posture (forward kinematics into the session's data).
+        if forward_kinematics(&self.model, &mut self.data, &self.q).is_ok() {
+            self.residuals.clear();
+            if let Some(a) = &self.advanced {
+                for (c, &row) in a.session.problem().constraints.iter().zip(&a.rows) {
+                    self.residuals.push(Residual {
+                        row,
+                        kind: constraint_kind(c),
+                        value: constraint_residual(c, &self.data),
+                    });
+                }
             }
-            SqpStatus::Unreachable => SolveStatus::Unreachable,
-            SqpStatus::NumericalFailure | SqpStatus::InvalidInput => SolveStatus::Failed,
-        };
+        }
         SolveSummary {
             solver: SolverKind::Advanced,
-            status,
+            status: SolveStatus::of(report.status),
             iterations: report.iterations,
             secs: report.secs,
             objective: report.objective,
             max_violation: report.max_violation,
-            residuals,
+            max_target_residual_m: self.max_target_distance(),
         }
     }
 
     fn solve_standard(&mut self) -> Result<SolveSummary, StageError> {
         let start = Instant::now();
         self.targets.clear();
-        let mut owners = Vec::with_capacity(self.hot_points.len());
+        self.standard_rows.clear();
         for (i, h) in self.hot_points.iter().enumerate() {
             if !h.pinned {
                 continue;
@@ -1576,13 +1631,15 @@ impl Session {
                 point: h.at,
                 target: h.target,
             });
-            owners.push((h.label.clone(), Some(i)));
-            if let (true, Some(f)) = (self.settings.app.feet_flat, h.floor) {
+            self.standard_rows.push(Row::Target(i));
+            if let (true, Some(f)) = (self.settings.stance.feet_flat, h.standing_foot()) {
+                // The ball of the foot where it is relative to the heel now.
+                let ball = self.point_position(&f.points.ball) - self.point_position(&h.at);
                 self.targets.push(IkTarget {
-                    point: f.at,
-                    target: h.target + f.offset,
+                    point: f.points.ball,
+                    target: h.target + ball,
                 });
-                owners.push((format!("{}: ball on the floor", h.label), None));
+                self.standard_rows.push(Row::StandardBall(i));
             }
         }
         // Frozen DOF start at their values.
@@ -1599,16 +1656,15 @@ impl Session {
             &self.frozen,
             &self.settings.standard,
         )?;
-        let residuals: Vec<Residual> = self
-            .targets
-            .iter()
-            .zip(owners)
-            .map(|(t, (label, hot_point))| Residual {
-                label,
-                hot_point,
-                value: (self.point_position(&t.point) - t.target).length(),
-            })
-            .collect();
+        self.residuals.clear();
+        for (t, &row) in self.targets.iter().zip(&self.standard_rows) {
+            let value = (self.point_position(&t.point) - t.target).length();
+            self.residuals.push(Residual {
+                row,
+                kind: "target",
+                value,
+            });
+        }
         let status = match report.status {
             IkStatus::Converged => SolveStatus::Converged,
             IkStatus::MaxIterations => SolveStatus::Working,
@@ -1621,7 +1677,12 @@ impl Session {
             secs: start.elapsed().as_secs_f64(),
             objective: f64::NAN,
             max_violation: report.max_residual_m,
-            residuals,
+            max_target_residual_m: self
+                .residuals
+                .iter()
+                .filter(|r| r.hot_point().is_some())
+                .map(|r| r.value)
+                .fold(0.0, f64::max),
         })
     }
 
@@ -1656,10 +1717,13 @@ impl Session {
             name,
             label,
             pinned: false,
+            priority: Priority::Hard,
             target: position,
-            floor: None,
+            foot: None,
+            heading: DVec3::X,
             clearance_m: clearance(m, &at),
         });
+        self.structure_changed();
         Some(self.hot_points.len() - 1)
     }
 
@@ -1670,6 +1734,7 @@ impl Session {
             return false;
         }
         self.hot_points.remove(i);
+        self.structure_changed();
         true
     }
 
@@ -1678,6 +1743,9 @@ impl Session {
         bounding_sphere(&self.skinned_positions)
     }
 }
+
+/// Rounds of the standard IK in [`Session::solve_cold`].
+const SOLVE_ROUNDS: usize = 40;
 
 /// Centre of the axis-aligned bounds and the radius that encloses every point.
 pub fn bounding_sphere(points: &[Vec3]) -> (Vec3, f32) {
@@ -1732,18 +1800,18 @@ mod tests {
         // off, the body leans over the box and the feet cannot hold it.
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../assets/ergonomics/lift-box.json");
-        let text = std::fs::read_to_string(&path).expect("scene");
-        let scene = Scene::from_json(&text, &path).expect("scene");
+        let scene = Scene::load(&path).expect("scene");
         let stands = |balance: bool| {
             let mut w = Session::from_scene(&scene).expect("world");
-            w.settings.app.balance = balance;
-            w.solve_fully(40).expect("solve");
+            w.settings.stance.balance = balance;
+            w.solve_cold().expect("solve");
             let b = w
+                .analyses
                 .assessment
                 .as_ref()
                 .and_then(|a| a.balance)
                 .expect("the pinned feet are supports");
-            (b, w.support_balance().is_some())
+            (b, w.build_problem().0.balance.is_some())
         };
         let (b, rows) = stands(true);
         assert!(rows, "both feet pinned: centre-of-pressure rows");
@@ -1774,20 +1842,20 @@ mod tests {
         w.q[shoulder] = 1.5;
         w.update_kinematics().expect("kinematics");
         // Standing on both pinned feet: the floating base holds nothing.
-        for (i, t) in w.torques.iter().take(6).enumerate() {
+        for (i, t) in w.analyses.torques.iter().take(6).enumerate() {
             assert!(t.abs() < 1e-6, "root DOF {i}: {t}");
         }
         let ankle = w.model.dof_index("r_ankle_dorsiflexion").expect("ankle");
-        let standing = w.torques[ankle];
+        let standing = w.analyses.torques[ankle];
         // Freed feet: the body hangs from the pelvis and the ankle holds only the foot.
         for i in 0..w.hot_points.len() {
             w.set_pinned(i, false);
         }
         w.update_kinematics().expect("kinematics");
         assert!(
-            standing.abs() > 5.0 * w.torques[ankle].abs().max(0.5),
+            standing.abs() > 5.0 * w.analyses.torques[ankle].abs().max(0.5),
             "ankle {standing} N m standing, {} hanging",
-            w.torques[ankle]
+            w.analyses.torques[ankle]
         );
     }
 
@@ -1807,8 +1875,8 @@ mod tests {
         assert_eq!(w.settings.app.solver, SolverKind::Advanced);
         let (c, r) = w.avatar_bounds();
         assert!((c.z - 0.88).abs() < 0.1 && r > 0.8 && r < 1.2, "{c} {r}");
-        assert!(w.out_of_range.is_empty());
-        assert!(w.measures.joint_displacement.abs() < 1e-12);
+        assert!(w.analyses.out_of_range.is_empty());
+        assert!(w.analyses.measures.joint_displacement.abs() < 1e-12);
         // The table is an obstacle of the solver.
         assert_eq!(w.solver_obstacles().len(), 5);
     }
@@ -1844,7 +1912,7 @@ mod tests {
             .iter()
             .map(|n| {
                 let i = index(&w, n);
-                let ball = w.hot_points[i].floor.unwrap().at;
+                let ball = w.hot_points[i].foot.unwrap().ball;
                 (w.hot_point_position(i), w.point_position(&ball))
             })
             .collect();
@@ -1857,7 +1925,7 @@ mod tests {
         // Heels on their targets, balls of the feet where they were: flat, not turned.
         for (k, n) in ["r_heel", "l_heel"].iter().enumerate() {
             let h = index(&w, n);
-            let ball = w.hot_points[h].floor.unwrap().at;
+            let ball = w.hot_points[h].foot.unwrap().ball;
             assert!((w.hot_point_position(h) - feet[k].0).length() < 1e-3, "{n}");
             assert!((w.point_position(&ball) - feet[k].1).length() < 1e-3, "{n}");
         }
@@ -1868,14 +1936,24 @@ mod tests {
             "head {head}"
         );
         // Fingers frozen, every joint within its range.
-        assert!(w.out_of_range.is_empty(), "{:?}", w.out_of_range);
+        assert!(
+            w.analyses.out_of_range.is_empty(),
+            "{:?}",
+            w.analyses.out_of_range
+        );
         for d in 0..w.model.nv() {
             if w.frozen[d] {
                 assert_eq!(w.q[d], w.frozen_values[d], "{}", w.model.dof_names[d]);
             }
         }
-        let names: Vec<&str> = r.residuals.iter().map(|r| r.label.as_str()).collect();
-        assert!(names.contains(&"right hand") && names.contains(&"left foot: ball on the floor"));
+        let names: Vec<String> = w.residuals.iter().map(|r| w.row_label(r.row)).collect();
+        assert!(
+            names.iter().any(|n| n == "right hand")
+                && names
+                    .iter()
+                    .any(|n| n == "left foot: medial sole on the floor"),
+            "{names:?}"
+        );
     }
 
     #[test]
@@ -1893,7 +1971,7 @@ mod tests {
 
     /// Angle between the line of sight and the eye-to-target line.
     fn gaze_angle(w: &Session) -> f64 {
-        w.measures.gaze_angle_rad
+        w.analyses.measures.gaze_angle_rad
     }
 
     #[test]
@@ -1918,7 +1996,11 @@ mod tests {
             "gaze angle {angle0:.3} -> {off:.3} (vision off) -> {on:.3} (on)"
         );
         assert!(turned > 0.2, "head turned {turned} rad");
-        assert!(w.measures.visual_acuity > 0.9, "{:?}", w.measures);
+        assert!(
+            w.analyses.measures.visual_acuity > 0.9,
+            "{:?}",
+            w.analyses.measures
+        );
         // Feet stayed.
         assert!(w.max_target_distance() < 1e-3);
     }
@@ -1944,16 +2026,17 @@ mod tests {
                 for k in 1..=15 {
                     w.hot_points[i].target = from.lerp(to, k as f64 / 15.0);
                     w.solve_posture().unwrap();
-                    worst = worst.max(w.out_of_range.len());
+                    worst = worst.max(w.analyses.out_of_range.len());
                 }
                 from = to;
             }
             (worst, w)
         };
         let (advanced, w) = run(SolverKind::Advanced);
-        assert_eq!(advanced, 0, "{:?}", w.out_of_range);
+        assert_eq!(advanced, 0, "{:?}", w.analyses.out_of_range);
         let (standard, w) = run(SolverKind::Standard);
         let names: Vec<&str> = w
+            .analyses
             .out_of_range
             .iter()
             .map(|&d| w.model.dof_names[d].as_str())
@@ -1979,8 +2062,12 @@ mod tests {
             assert_eq!(pinned, want, "{p:?}");
             // Pinned where they are: nothing to solve.
             assert!(w.max_target_distance() < 1e-9);
-            let r = w.solve_posture().unwrap();
-            let targets = r.residuals.iter().filter(|r| r.hot_point.is_some()).count();
+            w.solve_posture().unwrap();
+            let targets = w
+                .residuals
+                .iter()
+                .filter(|r| r.hot_point().is_some())
+                .count();
             assert_eq!(targets, want.len(), "one target per pinned point");
         }
     }
@@ -2043,7 +2130,7 @@ mod tests {
             w.settings.app.frame_budget_us = 200_000;
             let pinned = w.hot_points.iter().filter(|h| h.pinned).count();
             assert_eq!(pinned, s.problem.targets.len(), "{}", path.display());
-            assert_eq!(w.obstacles.len(), s.problem.obstacles.len());
+            assert_eq!(w.objects.len(), s.objects.len());
             assert!(w.needs_solve(), "{}", path.display());
             let r = settle(&mut w, 100);
             assert!(
@@ -2062,34 +2149,25 @@ mod tests {
         w.settings.weights.discomfort = 2.5;
         w.settings.app.solver = SolverKind::Standard;
         let s = w.to_scene(None, DisplayOptions::default());
-        let text = s.to_json();
-        let back = Scene::from_json(&text, std::path::Path::new("saved.json")).unwrap();
-        assert_eq!(back, s);
+        let text = s.to_json(None);
+        let back = Scene::from_json(&text, Some(std::path::Path::new("saved.json"))).unwrap();
+        assert_eq!(back.problem, s.problem);
+        assert_eq!(back.objects, s.objects);
         let w2 = Session::from_scene(&back).unwrap();
         for d in 0..w.model.nv() {
             assert!((w.q[d] - w2.q[d]).abs() < 1e-12, "{}", w.model.dof_names[d]);
         }
-        let pins = |w: &Session| -> Vec<(String, DVec3)> {
+        let pins = |w: &Session| -> Vec<(String, DVec3, Priority)> {
             w.hot_points
                 .iter()
                 .filter(|h| h.pinned)
-                .map(|h| (h.name.clone(), h.target))
+                .map(|h| (h.name.clone(), h.target, h.priority))
                 .collect()
         };
         assert_eq!(pins(&w), pins(&w2));
         assert_eq!(w2.settings.app.solver, SolverKind::Standard);
         assert!(w2.settings.vision && w2.settings.weights.discomfort == 2.5);
         assert!(w2.hands_frozen());
-        // The CLI reads the same file.
-        let cli = optim::scene::Scene::from_json(&{
-            let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-            for k in crate::scene::VIEWER_KEYS {
-                v.as_object_mut().unwrap().remove(k);
-            }
-            v.to_string()
-        })
-        .unwrap();
-        assert_eq!(cli, s.problem);
     }
 
     #[test]
@@ -2103,5 +2181,128 @@ mod tests {
         assert!(w.model.stature_m < 1.6);
         assert_eq!(w.skinned_positions.len(), w.avatar.positions.len());
         assert!(w.max_target_distance() < 1e-9);
+    }
+
+    /// Every foot point of the model is on or above the floor (z = 0) at the posture.
+    fn feet_above_the_floor(w: &Session) {
+        for side in ["l", "r"] {
+            let f = FootPoints::of(&w.model, side).expect("foot");
+            for (name, p) in [
+                ("heel", f.heel),
+                ("ball", f.ball),
+                ("medial sole", f.ball_medial),
+                ("lateral sole", f.ball_lateral),
+                ("toe tip", f.toe_tip),
+            ] {
+                let z = w.point_position(&p).z;
+                assert!(z > -1e-6, "{side} {name} at z = {z}");
+            }
+        }
+    }
+
+    /// The floor carries the body: the support forces take the weight and the loads, the
+    /// root's generalised forces vanish.
+    fn the_floor_carries_the_body(w: &Session) {
+        let weight = skeleton::GRAVITY * w.model.total_mass_kg()
+            + w.loads.iter().map(|l| l.force_in_world).sum::<DVec3>();
+        let total: DVec3 = w.analyses.support_forces.iter().copied().sum();
+        assert!(
+            (total + weight).length() < 1e-6 * weight.length(),
+            "supports {total} against weight and loads {weight}"
+        );
+        for (i, t) in w.analyses.torques.iter().take(6).enumerate() {
+            assert!(
+                t.abs() < 1e-6 * weight.length(),
+                "{}: {t}",
+                w.model.dof_names[i]
+            );
+        }
+        assert!(w.analyses.support_forces.iter().all(|f| f.z >= -1e-9));
+    }
+
+    #[test]
+    fn both_heels_pinned_the_floor_carries_the_body_and_the_feet_stay_on_it() {
+        // The 9 kg hold: both heels pinned, the hand forward and up with the load.
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../assets/scenes/hold-9kg.json");
+        let mut w = Session::headless(&Scene::load(&path).expect("scene")).expect("session");
+        let solved = w.solve_cold().expect("solve");
+        assert_eq!(solved.summary.status, SolveStatus::Converged, "{solved:?}");
+        assert_eq!(
+            w.analyses.supports.len(),
+            6,
+            "heel and two sole points per foot"
+        );
+        the_floor_carries_the_body(&w);
+        feet_above_the_floor(&w);
+        // Hanging from the pelvis instead, the root holds the weight.
+        w.set_torque_form(TorqueForm::Hanging).expect("hanging");
+        assert!(w.analyses.supports.is_empty());
+        let tz = w.model.dof_index("pelvis_tz").expect("tz");
+        let weight = skeleton::GRAVITY.z.abs() * w.model.total_mass_kg() + 9.0 * 9.81;
+        assert!(
+            (w.analyses.torques[tz] - weight).abs() < 0.01 * weight,
+            "{} N against {weight} N",
+            w.analyses.torques[tz]
+        );
+    }
+
+    #[test]
+    fn one_heel_pinned_that_foot_carries_the_body() {
+        let mut scene = Scene::default_scene();
+        scene.objects.clear();
+        scene
+            .problem
+            .targets
+            .retain(|t| t.at.point.as_deref() == Some("r_heel"));
+        scene.problem.targets.push(TargetSpec {
+            at: PointSpec {
+                point: Some("r_palm".into()),
+                ..PointSpec::default()
+            },
+            target: Some(DVec3::new(0.35, -0.25, 1.1)),
+            pin: false,
+        });
+        let mut w = Session::headless(&scene).expect("session");
+        let solved = w.solve_cold().expect("solve");
+        assert_eq!(solved.summary.status, SolveStatus::Converged, "{solved:?}");
+        assert!(
+            solved.balance.is_some(),
+            "one standing foot: balance over it"
+        );
+        assert_eq!(w.analyses.supports.len(), 3);
+        assert!(w.analyses.supports.iter().all(|(_, n)| n.starts_with("r_")));
+        the_floor_carries_the_body(&w);
+        feet_above_the_floor(&w);
+    }
+
+    #[test]
+    fn a_frame_and_a_cold_solve_compile_the_same_problem() {
+        // The frame solver reaches, frame by frame, the posture the cold solve finds.
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../assets/scenes/reach-one-hand.json");
+        let scene = Scene::load(&path).expect("scene");
+        let mut cold = Session::headless(&scene).expect("session");
+        cold.solve_cold().expect("solve");
+        let mut warm = Session::headless(&scene).expect("session");
+        warm.settings.app.frame_budget_us = 1_000_000;
+        let r = settle(&mut warm, 100);
+        assert_eq!(r.status, SolveStatus::Converged, "{r:?}");
+        let gap = cold
+            .q
+            .iter()
+            .zip(&warm.q)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(gap < 1e-3, "the two solves differ by {gap} rad");
+        let rows = |w: &Session| -> Vec<Row> { w.residuals.iter().map(|r| r.row).collect() };
+        assert_eq!(rows(&cold), rows(&warm));
+    }
+
+    #[test]
+    fn balance_true_without_a_standing_foot_is_an_error() {
+        let scene = Scene::from_json(r#"{"balance": true}"#, None).expect("reads");
+        let e = Session::headless(&scene).unwrap_err().to_string();
+        assert!(e.contains("standing foot"), "{e}");
     }
 }

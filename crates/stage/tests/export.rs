@@ -700,11 +700,11 @@ fn the_app_hooks_export_a_world_and_import_it_into_another() {
     w.set_dof(i, 1.1).expect("set");
     let dir = temp_dir("world");
     let path = dir.join("world.glb");
-    let files = export::export_world(&w, &path).expect("export");
+    let files = export::export_session(&w, &path, None).expect("export");
     assert_eq!(files, vec![path.clone()]);
     let mut other = stage::Session::new(skeleton::Preset::P50F).expect("world");
     assert!((other.q[i] - 1.1).abs() > 0.1);
-    let imported = export::import_into_world(&mut other, &path).expect("import");
+    let imported = export::import_into_session(&mut other, &path).expect("import");
     assert_eq!(imported.q, w.q);
     assert_eq!(other.q, w.q);
     // The table (the default props) travels as obstacle meshes.

@@ -385,7 +385,7 @@ impl MannequinApp {
     /// settings) to `path`, atomically; errors become messages.
     pub fn save_scene_file(&mut self, path: &std::path::Path) {
         let scene = self.world.to_scene(Some(self.camera), self.display);
-        match stage::io::write_atomic(path, scene.to_json().as_bytes()) {
+        match scene.save(path) {
             Ok(()) => self.notice = Some(format!("saved {}", path.display())),
             Err(e) => self.report(e),
         }
@@ -1002,10 +1002,12 @@ impl MannequinApp {
                 )
                 .clicked()
             {
-                self.notice = Some(match stage::export::export_world(&self.world, &glb) {
-                    Ok(_) => format!("exported {}", glb.display()),
-                    Err(e) => format!("export failed: {e}"),
-                });
+                self.notice = Some(
+                    match stage::export::export_session(&self.world, &glb, None) {
+                        Ok(_) => format!("exported {}", glb.display()),
+                        Err(e) => format!("export failed: {e}"),
+                    },
+                );
             }
             if ui
                 .button("Import glTF")
@@ -1013,7 +1015,7 @@ impl MannequinApp {
                 .clicked()
             {
                 let before = self.world.snapshot();
-                let imported = stage::export::import_into_world(&mut self.world, &glb);
+                let imported = stage::export::import_into_session(&mut self.world, &glb);
                 if imported.is_ok() {
                     self.history.record(before);
                     self.needs_solve = false;
@@ -1059,10 +1061,11 @@ impl MannequinApp {
                 if ui.checkbox(&mut pinned, h.label.as_str()).changed() {
                     toggled = Some((i, pinned));
                 }
-                let residual = self.world.last_solve.as_ref().and_then(|s| {
-                    s.residuals
+                let residual = self.world.last_solve.as_ref().and_then(|_| {
+                    self.world
+                        .residuals
                         .iter()
-                        .find(|r| r.hot_point == Some(i))
+                        .find(|r| r.hot_point() == Some(i))
                         .map(|r| r.value)
                 });
                 ui.label(match (h.pinned, residual) {
@@ -1169,7 +1172,10 @@ impl MannequinApp {
                 );
             }
         }
-        ui.checkbox(&mut s.app.feet_flat, "pinned feet stay flat on the floor");
+        ui.checkbox(
+            &mut s.stance.feet_flat,
+            "pinned feet stay flat on the floor",
+        );
         ui.checkbox(&mut hands, "freeze hands (finger DOF)");
         let changed = *s != before;
         if hands != hands_before {
@@ -1192,19 +1198,20 @@ impl MannequinApp {
                         r.objective, r.max_violation
                     ));
                 }
-                if !r.residuals.is_empty() {
+                if !self.world.residuals.is_empty() {
                     egui::CollapsingHeader::new("Constraint residuals")
                         .default_open(true)
                         .show(ui, |ui| {
-                            for res in &r.residuals {
-                                let value = if res.label.starts_with("orientation") {
+                            for res in &self.world.residuals {
+                                let value = if res.kind == "axis" {
                                     format!("{:.2}°", res.value.to_degrees())
                                 } else {
                                     format!("{:.2} mm", res.value * 1e3)
                                 };
+                                let label = self.world.row_label(res.row);
                                 ui.add(
                                     egui::Label::new(
-                                        RichText::new(format!("{value}  {}", res.label)).small(),
+                                        RichText::new(format!("{value}  {label}")).small(),
                                     )
                                     .wrap(),
                                 );
@@ -1220,7 +1227,7 @@ impl MannequinApp {
 
     fn measures_ui(&mut self, ui: &mut egui::Ui) {
         ui.strong("Measures");
-        let m = self.world.measures;
+        let m = self.world.analyses.measures;
         egui::Grid::new("measures").num_columns(2).show(ui, |ui| {
             let rows = [
                 ("joint displacement", format!("{:.4}", m.joint_displacement)),
@@ -1245,7 +1252,7 @@ impl MannequinApp {
                 ui.end_row();
             }
             ui.label("joints outside range");
-            let out = &self.world.out_of_range;
+            let out = &self.world.analyses.out_of_range;
             if out.is_empty() {
                 ui.label("0");
             } else {
@@ -1253,7 +1260,7 @@ impl MannequinApp {
             }
             ui.end_row();
         });
-        let out = &self.world.out_of_range;
+        let out = &self.world.analyses.out_of_range;
         if !out.is_empty() {
             let names: Vec<&str> = out
                 .iter()
@@ -1595,7 +1602,7 @@ impl MannequinApp {
         if self.reach.running() {
             ui.ctx().request_repaint();
         }
-        let Some(a) = &self.world.assessment else {
+        let Some(a) = &self.world.analyses.assessment else {
             ui.label("no assessment for this model");
             return;
         };
@@ -1754,7 +1761,7 @@ impl MannequinApp {
         }
         source(ui, a.strength_no_data);
 
-        match &self.world.lift {
+        match &self.world.analyses.lift {
             None => {}
             Some(Err(e)) => {
                 ui.strong("NIOSH lift");
@@ -1823,27 +1830,27 @@ impl MannequinApp {
         });
         let w = &self.world;
         let top = legend_top(
-            &w.joint_torques,
+            &w.analyses.joint_torques,
             (self.display.torque_scale_nm > 0).then_some(self.display.torque_scale_nm as f64),
         );
         // The joints holding the most, largest first.
-        let mut order: Vec<usize> = (0..w.joint_torques.len()).collect();
-        order.sort_by(|&a, &b| w.joint_torques[b].total_cmp(&w.joint_torques[a]));
+        let mut order: Vec<usize> = (0..w.analyses.joint_torques.len()).collect();
+        order.sort_by(|&a, &b| w.analyses.joint_torques[b].total_cmp(&w.analyses.joint_torques[a]));
         order.truncate(12);
         let bars: Vec<egui_plot::Bar> = order
             .iter()
             .enumerate()
             .map(|(k, &g)| {
-                let c = heat_color((w.joint_torques[g] / top) as f32);
-                egui_plot::Bar::new(k as f64, w.joint_torques[g])
-                    .name(&w.joint_groups.names[g])
+                let c = heat_color((w.analyses.joint_torques[g] / top) as f32);
+                egui_plot::Bar::new(k as f64, w.analyses.joint_torques[g])
+                    .name(&w.analyses.joint_groups.names[g])
                     .fill(Color32::from_rgb(c[0], c[1], c[2]))
                     .width(0.7)
             })
             .collect();
         let names: Vec<String> = order
             .iter()
-            .map(|&g| w.joint_groups.names[g].clone())
+            .map(|&g| w.analyses.joint_groups.names[g].clone())
             .collect();
         egui_plot::Plot::new("joint torque bars")
             .height(160.0)
@@ -1877,7 +1884,7 @@ impl MannequinApp {
                  each muscle's path coloured by its activation",
             );
         self.world.set_muscles_shown(self.display.muscles);
-        let Some(m) = &self.world.muscles else {
+        let Some(m) = &self.world.analyses.muscles else {
             return;
         };
         ui.label(format!("{} muscle lines · {:?}", m.len(), m.status));
@@ -1915,7 +1922,7 @@ impl MannequinApp {
 
     fn torque_legend(&self, painter: &egui::Painter, rect: Rect) {
         let top = legend_top(
-            &self.world.joint_torques,
+            &self.world.analyses.joint_torques,
             (self.display.torque_scale_nm > 0).then_some(self.display.torque_scale_nm as f64),
         );
         self.legend(painter, rect, top, "joint torque (N m)", 0);
@@ -2173,13 +2180,13 @@ impl MannequinApp {
         if self.display.torques {
             self.torque_legend(&painter, rect);
         }
-        if self.display.muscles && self.world.muscles.is_some() {
+        if self.display.muscles && self.world.analyses.muscles.is_some() {
             let slot = usize::from(self.display.torques);
             self.legend(&painter, rect, 1.0, "muscle activation", slot);
         }
         if let Some(o) = &self.overlays.stress {
             let slot = usize::from(self.display.torques)
-                + usize::from(self.display.muscles && self.world.muscles.is_some());
+                + usize::from(self.display.muscles && self.world.analyses.muscles.is_some());
             let top = o.p95_von_mises_pa / 1e3;
             self.legend(&painter, rect, top, "von Mises (kPa)", slot);
         }

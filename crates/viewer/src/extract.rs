@@ -337,12 +337,13 @@ fn torque_vertex_color(world: &Session, skin: stage::avatar::SkinWeights, top_nm
             continue;
         }
         let tau = world
+            .analyses
             .joint_groups
             .group_of_dof
             .get(j as usize)
             .copied()
             .flatten()
-            .and_then(|g| world.joint_torques.get(g).copied())
+            .and_then(|g| world.analyses.joint_torques.get(g).copied())
             .unwrap_or(0.0);
         let k = crate::overlay::torque_color(tau, top_nm);
         for (ci, ki) in c.iter_mut().zip(k) {
@@ -394,7 +395,7 @@ pub fn extract_into(
 
     // Avatar surface.
     let torque_top = crate::overlay::legend_top(
-        &world.joint_torques,
+        &world.analyses.joint_torques,
         (display.torque_scale_nm > 0).then_some(display.torque_scale_nm as f64),
     );
     if display.surface {
@@ -413,19 +414,15 @@ pub fn extract_into(
         }
         out.opaque.indices.extend_from_slice(&mesh.indices);
     }
-    // Props.
-    for p in &world.props {
-        out.opaque.push_box(
-            Vec3::from(p.center_m),
-            Vec3::from(p.size_m),
-            rgba(p.color, 255),
-        );
-    }
-    let mut caster_points: Vec<Vec3> = Vec::with_capacity(2 + 2 * world.props.len());
-    for o in &world.obstacles {
-        let (lo, hi) = out.opaque.push_obstacle(o, OBSTACLE_COLOR);
-        caster_points.push(lo);
-        caster_points.push(hi);
+    // The scene's objects.
+    let mut caster_points: Vec<Vec3> = Vec::with_capacity(4 + 2 * world.objects.len());
+    for object in &world.objects {
+        let color = object.color.map_or(OBSTACLE_COLOR, |c| rgba(c, 255));
+        for o in &object.shapes {
+            let (lo, hi) = out.opaque.push_obstacle(o, color);
+            caster_points.push(lo);
+            caster_points.push(hi);
+        }
     }
     if let Some(o) = &overlays.grasp_object {
         let (lo, hi) = out.opaque.push_obstacle(o, GRASP_OBJECT_COLOR);
@@ -437,12 +434,6 @@ pub fn extract_into(
     out.avatar_bounds = avatar;
     caster_points.push(avatar.0 - Vec3::splat(avatar.1));
     caster_points.push(avatar.0 + Vec3::splat(avatar.1));
-    for p in &world.props {
-        let c = Vec3::from(p.center_m);
-        let h = Vec3::from(p.size_m) * 0.5;
-        caster_points.push(c - h);
-        caster_points.push(c + h);
-    }
     out.caster_bounds = bounding_sphere(&caster_points);
 
     // Ground: one upward quad.
@@ -533,7 +524,7 @@ pub fn extract_into(
         }
     }
 
-    if let (true, Some(m)) = (display.muscles, &world.muscles) {
+    if let (true, Some(m)) = (display.muscles, &world.analyses.muscles) {
         for i in 0..m.len() {
             let color = crate::overlay::heat_color(m.activation(i) as f32);
             let mut prev: Option<Vec3> = None;
@@ -564,8 +555,9 @@ pub fn extract_into(
 
     if display.torques {
         // A marker at each joint centre: colour and size grow with the joint's torque.
-        for (g, dofs) in world.joint_groups.dofs.iter().enumerate() {
-            let (Some(&first), Some(&tau)) = (dofs.first(), world.joint_torques.get(g)) else {
+        for (g, dofs) in world.analyses.joint_groups.dofs.iter().enumerate() {
+            let (Some(&first), Some(&tau)) = (dofs.first(), world.analyses.joint_torques.get(g))
+            else {
                 continue;
             };
             let t = (tau / torque_top) as f32;
@@ -743,7 +735,7 @@ mod tests {
         let scene = Scene::from_json(
             r#"{"anthropometry": {"preset": "P50M"},
                 "loads": [{"point": "r_palm", "mass_kg": 9.0}]}"#,
-            std::path::Path::new("."),
+            None,
         )
         .expect("scene");
         let mut w = Session::from_scene(&scene).expect("world");
@@ -755,14 +747,15 @@ mod tests {
             w.set_dof(i, 1.5).expect("posture");
         }
         let g = |name: &str| {
-            w.joint_groups
+            w.analyses
+                .joint_groups
                 .names
                 .iter()
                 .position(|n| n == name)
                 .expect(name)
         };
         let (rs, ls) = (g("r_shoulder"), g("l_shoulder"));
-        assert!(w.joint_torques[rs] > w.joint_torques[ls] + 5.0);
+        assert!(w.analyses.joint_torques[rs] > w.analyses.joint_torques[ls] + 5.0);
         let on = DisplayOptions {
             torques: true,
             ..DisplayOptions::default()
@@ -785,10 +778,11 @@ mod tests {
             sum / k as f64
         };
         assert!(
-            redness(&w.joint_groups.dofs[rs]) > redness(&w.joint_groups.dofs[ls]) + 20.0,
+            redness(&w.analyses.joint_groups.dofs[rs])
+                > redness(&w.analyses.joint_groups.dofs[ls]) + 20.0,
             "right upper arm {} vs left {}",
-            redness(&w.joint_groups.dofs[rs]),
-            redness(&w.joint_groups.dofs[ls])
+            redness(&w.analyses.joint_groups.dofs[rs]),
+            redness(&w.analyses.joint_groups.dofs[ls])
         );
     }
 
@@ -844,13 +838,13 @@ mod tests {
     #[test]
     fn scene_obstacles_are_drawn_and_cast_shadows() {
         let mut s = Scene::default_scene();
-        s.props.clear();
+        s.objects.clear();
         let bare = extract(
             &Session::from_scene(&s).unwrap(),
             &DisplayOptions::default(),
             Highlight::default(),
         );
-        s.problem.obstacles = vec![
+        let shapes = [
             Obstacle::Sphere {
                 center: glam::DVec3::new(2.0, 0.0, 1.0),
                 radius: 0.1,
@@ -866,13 +860,18 @@ mod tests {
                 radius: 0.05,
             },
         ];
+        s.objects = shapes
+            .iter()
+            .cloned()
+            .map(stage::scene::SceneObject::shape)
+            .collect();
         let w = Session::from_scene(&s).unwrap();
         let f = extract(&w, &DisplayOptions::default(), Highlight::default());
         assert!(f.shadow_caster_indices > bare.shadow_caster_indices + 3 * 36);
         assert!(f.caster_bounds.1 > bare.caster_bounds.1);
         // The rotated box keeps its size: its vertices lie within the half-diagonal.
         let mut t = TriangleBatch::default();
-        let (lo, hi) = t.push_obstacle(&s.problem.obstacles[1], OBSTACLE_COLOR);
+        let (lo, hi) = t.push_obstacle(&shapes[1], OBSTACLE_COLOR);
         let c = Vec3::new(0.6, 0.3, 0.5);
         let diag = Vec3::new(0.1, 0.2, 0.3).length();
         for v in &t.vertices {

@@ -132,23 +132,27 @@ pub fn grasp_spec(
 }
 
 /// The objects the app offers to grasp: the study's (when the scene has one), then every
-/// obstacle and prop of the scene, with labels.
+/// shape of the scene's objects, with labels.
 pub fn graspable(world: &Session) -> Vec<(String, Option<Obstacle>)> {
     let mut v = Vec::new();
     if world.grasp_study().is_some() {
         v.push(("study object".to_owned(), None));
     }
-    for (k, o) in world.obstacles.iter().enumerate() {
-        let kind = match o {
-            Obstacle::Sphere { .. } => "sphere",
-            Obstacle::Box { .. } => "box",
-            Obstacle::Capsule { .. } => "capsule",
-            Obstacle::Mesh(_) => "mesh",
-        };
-        v.push((format!("obstacle {} ({kind})", k + 1), Some(o.clone())));
-    }
-    for p in &world.props {
-        v.push((p.name.clone(), Some(p.obstacle())));
+    for (k, object) in world.objects.iter().enumerate() {
+        for (j, o) in object.shapes.iter().enumerate() {
+            let kind = match o {
+                Obstacle::Sphere { .. } => "sphere",
+                Obstacle::Box { .. } => "box",
+                Obstacle::Capsule { .. } => "capsule",
+                Obstacle::Mesh(_) => "mesh",
+            };
+            let name = match (object.name.is_empty(), object.shapes.len()) {
+                (true, _) => format!("object {} ({kind})", k + 1),
+                (false, 1) => object.name.clone(),
+                (false, _) => format!("{} part {} ({kind})", object.name, j + 1),
+            };
+            v.push((name, Some(o.clone())));
+        }
     }
     v
 }
@@ -189,7 +193,7 @@ mod tests {
         let scene = Scene::load(&path).expect("joystick scene");
         let study = scene.problem.grasp.clone().expect("grasp study");
         let mut w = Session::from_scene(&scene).expect("world");
-        w.solve_fully(40).expect("arm posture");
+        w.solve_cold().expect("arm posture");
         let before = w.q.clone();
         let (report, object) = grasp_world(&mut w, &study).expect("grasp");
         assert_eq!(

@@ -1,6 +1,8 @@
 //! Offscreen rendering with no window and no surface: the app's renderer drawing into a
 //! texture that is read back (lavapipe, Mesa's software Vulkan, in tests and CI).
 
+use std::collections::BTreeMap;
+
 use image::RgbaImage;
 
 use crate::error::ViewerError;
@@ -179,9 +181,9 @@ impl HeadlessRenderer {
             .map(|(img, _)| img)
     }
 
-    /// Renders `scene` with its posture solved first when `solve` is set (the pinned targets
-    /// and scene constraints met by the scene's solver, as the app would after its first
-    /// frames); returns the image and the solve's summary, if a solve ran.
+    /// Renders `scene` with its posture solved first when `solve` is set (the cold solve
+    /// every face shares, [`Session::solve_cold`]); returns the image and the solve's
+    /// summary, if a solve ran.
     pub fn render_scene_posed(
         &mut self,
         scene: &Scene,
@@ -189,21 +191,31 @@ impl HeadlessRenderer {
         height: u32,
         solve: bool,
     ) -> Result<(RgbaImage, Option<SolveSummary>), ViewerError> {
-        check_size(width, height)?;
-        let mut world = Session::from_scene(scene)?;
+        let mut session = Session::from_scene(scene)?;
         let summary = if solve {
-            world.solve_fully(SOLVE_ROUNDS)?
+            Some(session.solve_cold()?.summary)
         } else {
             None
         };
-        let frame = extract(&world, &scene.display, Highlight::default());
-        let camera = scene_camera(scene, &world, width as f32 / height as f32);
-        Ok((self.render(&frame, &camera, width, height)?, summary))
+        let image = self.render_session(&session, scene, width, height)?;
+        Ok((image, summary))
+    }
+
+    /// Renders a session with `scene`'s display options and camera (or one framing the
+    /// avatar).
+    pub fn render_session(
+        &mut self,
+        session: &Session,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+    ) -> Result<RgbaImage, ViewerError> {
+        check_size(width, height)?;
+        let frame = extract(session, &scene.display, Highlight::default());
+        let camera = scene_camera(scene, session, width as f32 / height as f32);
+        self.render(&frame, &camera, width, height)
     }
 }
-
-/// Solver rounds of [`HeadlessRenderer::render_scene_posed`] (each up to 0.5 s).
-const SOLVE_ROUNDS: usize = 40;
 
 /// The camera a scene asks for, or the default view direction framing the avatar.
 pub fn scene_camera(scene: &Scene, world: &Session, aspect: f32) -> OrbitCamera {
@@ -257,7 +269,7 @@ pub fn encode_png(image: &RgbaImage) -> Result<Vec<u8>, ViewerError> {
     Ok(bytes)
 }
 
-/// A rendered PNG and the adapter that drew it.
+/// A rendered PNG, the adapter that drew it and the posture it shows.
 #[derive(Debug, Clone)]
 pub struct RenderedPng {
     /// PNG file bytes.
@@ -266,6 +278,11 @@ pub struct RenderedPng {
     pub adapter: String,
     /// The posture solve before rendering, if one ran.
     pub solve: Option<SolveSummary>,
+    /// The posture drawn, by DOF name (rad; m for the root's translations).
+    pub posture: BTreeMap<String, f64>,
+    /// Its static torques, by DOF name (N m; N for the root's translations), the body
+    /// standing on its pinned feet.
+    pub static_torques: BTreeMap<String, f64>,
 }
 
 /// Renders a scene offscreen to PNG bytes (what `mannequin render` does).
@@ -285,15 +302,7 @@ pub fn render_scene_png_posed(
     height: u32,
     solve: bool,
 ) -> Result<RenderedPng, ViewerError> {
-    check_size(width, height)?;
-    scene.validate()?;
-    let mut r = HeadlessRenderer::new()?;
-    let (image, solve) = r.render_scene_posed(scene, width, height, solve)?;
-    Ok(RenderedPng {
-        png: encode_png(&image)?,
-        adapter: r.adapter_description(),
-        solve,
-    })
+    render_scene_png_with(scene, None, width, height, solve)
 }
 
 /// Renders a scene offscreen with an OBJ human mesh as the avatar (what
@@ -306,19 +315,45 @@ pub fn render_scene_png_with_avatar(
     height: u32,
     solve: bool,
 ) -> Result<RenderedPng, ViewerError> {
+    render_scene_png_with(scene, Some(avatar), width, height, solve)
+}
+
+fn render_scene_png_with(
+    scene: &Scene,
+    avatar: Option<&std::path::Path>,
+    width: u32,
+    height: u32,
+    solve: bool,
+) -> Result<RenderedPng, ViewerError> {
+    check_size(width, height)?;
     scene.validate()?;
-    let human = stage::obj_avatar::load_obj_human(avatar)?;
-    let mut world = Session::from_scene(scene)?;
-    world.set_obj_avatar(&human)?;
-    let solve = if solve { world.solve_fully(40)? } else { None };
+    let mut session = Session::from_scene(scene)?;
+    if let Some(a) = avatar {
+        let human = stage::obj_avatar::load_obj_human(a)?;
+        session.set_obj_avatar(&human)?;
+    }
+    let solve = if solve {
+        Some(session.solve_cold()?.summary)
+    } else {
+        None
+    };
     let mut r = HeadlessRenderer::new()?;
-    let frame = extract(&world, &scene.display, Highlight::default());
-    let camera = scene_camera(scene, &world, width as f32 / height.max(1) as f32);
-    let image = r.render(&frame, &camera, width, height)?;
+    let image = r.render_session(&session, scene, width, height)?;
+    let by_name = |v: &[f64]| {
+        session
+            .model
+            .dof_names
+            .iter()
+            .cloned()
+            .zip(v.iter().copied())
+            .collect()
+    };
     Ok(RenderedPng {
         png: encode_png(&image)?,
         adapter: r.adapter_description(),
         solve,
+        posture: by_name(&session.q),
+        static_torques: by_name(&session.analyses.torques),
     })
 }
 

@@ -185,7 +185,7 @@ impl ReachPanel {
                 "floor_z_m": d.envelope.floor_z_m,
                 "source": d.envelope.source,
             },
-            "measures": world.measures,
+            "measures": world.analyses.measures,
         });
         let input = stage::export::ExportInput {
             model: &world.model,

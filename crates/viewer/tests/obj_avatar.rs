@@ -280,8 +280,8 @@ fn a_picked_hot_point_sticks_to_its_segment_and_can_be_dragged_and_deleted() {
     );
     let reloaded = Session::from_scene(
         &Scene::from_json(
-            &w.to_scene(None, Default::default()).to_json(),
-            Path::new("x.json"),
+            &w.to_scene(None, Default::default()).to_json(None),
+            Some(Path::new("x.json")),
         )
         .unwrap(),
     )
@@ -304,7 +304,7 @@ fn a_scene_with_the_car_seat_solves_without_a_sphere_inside_the_seat() {
     let scene_path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/props/seat-obstacle.json");
     let scene = Scene::load(&scene_path).unwrap();
-    let seat: Vec<_> = scene.problem.obstacles.clone();
+    let seat = scene.obstacles();
     assert!(seat.len() >= 4, "the seat's parts are obstacles");
     // The app's solver: frames of the IK session (which picks the sphere-obstacle pairs
     // near the current posture every frame) until it converges.

@@ -130,7 +130,7 @@ fn layers_change_the_image() {
         return;
     };
     let mut s = Scene::default_scene();
-    s.props.clear();
+    s.objects.clear();
     let plain = r.render_scene(&s, 160, 160).expect("render");
     s.display.spheres = true;
     s.display.skeleton = true;

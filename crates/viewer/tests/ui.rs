@@ -73,9 +73,9 @@ fn dragging_the_right_hand_handle_moves_the_right_hand() {
     let solve = app.world().last_solve.as_ref().expect("a solve");
     assert_eq!(solve.solver, stage::scene::SolverKind::Advanced);
     assert!(
-        app.world().out_of_range.is_empty(),
+        app.world().analyses.out_of_range.is_empty(),
         "{:?}",
-        app.world().out_of_range
+        app.world().analyses.out_of_range
     );
     // The feet stayed pinned where they stood.
     for foot in ["r_heel", "l_heel"] {
@@ -185,13 +185,17 @@ fn vision_turns_the_head_to_the_look_at_target_and_its_handle_drags_it() {
     let to_target = (w.settings.look_at - eyes).normalize();
     eprintln!(
         "head forward {before} -> {after}; to target {to_target}; measures {:?}; last solve {:?}",
-        w.measures, w.last_solve
+        w.analyses.measures, w.last_solve
     );
     assert!(
         after.angle_between(to_target) < 0.7 * before.angle_between(to_target),
         "the head did not turn towards the target"
     );
-    assert!(w.measures.visual_acuity > 0.9, "{:?}", w.measures);
+    assert!(
+        w.analyses.measures.visual_acuity > 0.9,
+        "{:?}",
+        w.analyses.measures
+    );
     assert!(
         h.state().messages().is_empty(),
         "{:?}",
@@ -222,9 +226,9 @@ fn vision_turns_the_head_to_the_look_at_target_and_its_handle_drags_it() {
     let on_screen = app.look_at_screen_pos().expect("on screen");
     assert!(on_screen.distance(p1) < 3.0, "{on_screen:?} vs {p1:?}");
     assert!(
-        app.world().measures.visual_acuity > 0.9,
+        app.world().analyses.measures.visual_acuity > 0.9,
         "{:?}",
-        app.world().measures
+        app.world().analyses.measures
     );
 }
 
@@ -256,8 +260,8 @@ fn presets_and_scene_files_from_the_side_panel() {
     settle(&mut h, 400);
     let w = h.state().world();
     assert_eq!(w.preset(), Some(skeleton_preset("P5F")));
-    assert_eq!(w.obstacles.len(), 1);
-    assert!(w.props.is_empty());
+    // The scene's table top, and no table added.
+    assert_eq!(w.objects.len(), 1);
     let hand = w.hot_point_index("r_palm").expect("hand");
     assert!(w.hot_points[hand].pinned);
     let r = w.last_solve.as_ref().expect("solved");

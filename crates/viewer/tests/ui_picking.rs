@@ -110,7 +110,7 @@ fn bad_obj_files_are_messages_and_keep_the_scene() {
     };
     h.run_steps(2);
     let verts = h.state().world().avatar.positions.len();
-    let obstacles = h.state().world().obstacles.len();
+    let obstacles = h.state().world().solver_obstacles().len();
     h.state_mut()
         .load_avatar_file(std::path::Path::new("/no/such/avatar.obj"));
     h.state_mut()
@@ -118,7 +118,7 @@ fn bad_obj_files_are_messages_and_keep_the_scene() {
     h.run_steps(2);
     let app = h.state();
     assert_eq!(app.world().avatar.positions.len(), verts);
-    assert_eq!(app.world().obstacles.len(), obstacles);
+    assert_eq!(app.world().solver_obstacles().len(), obstacles);
     assert!(
         app.messages().iter().any(|m| m.contains("avatar.obj")),
         "{:?}",
@@ -138,5 +138,5 @@ fn bad_obj_files_are_messages_and_keep_the_scene() {
         180.0,
     ));
     h.run_steps(2);
-    assert_eq!(h.state().world().obstacles.len(), obstacles + 4);
+    assert_eq!(h.state().world().solver_obstacles().len(), obstacles + 4);
 }

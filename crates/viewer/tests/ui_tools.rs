@@ -133,12 +133,13 @@ fn the_torque_overlay_colours_the_body_and_shows_a_legend() {
     // The largest static torques standing are in the lower body and spine, not the fingers.
     let w = h.state().world();
     let (g, _) = w
+        .analyses
         .joint_torques
         .iter()
         .enumerate()
         .max_by(|a, b| a.1.total_cmp(b.1))
         .expect("joints");
-    let name = &w.joint_groups.names[g];
+    let name = &w.analyses.joint_groups.names[g];
     assert!(
         [
             "l4l5", "t12l1", "t6t7", "r_hip", "l_hip", "r_ankle", "l_ankle", "r_knee", "l_knee"
@@ -235,6 +236,7 @@ fn the_ergonomics_panel_and_the_eye_view_window() {
     let a = h
         .state()
         .world()
+        .analyses
         .assessment
         .clone()
         .expect("an assessment of the full body");
@@ -309,6 +311,7 @@ fn muscle_activations_and_a_custom_body_from_the_panel() {
     let n = h
         .state()
         .world()
+        .analyses
         .muscles
         .as_ref()
         .map(|m| m.len())
@@ -402,7 +405,13 @@ fn the_ergonomics_panel_of_the_lift_shows_every_figure_with_its_source() {
     h.run_steps(3);
     let img = h.render().expect("render");
     common::save_shot("ui_tools", &img, "mannequin_kittest_ergonomics_lift.png");
-    let a = h.state().world().assessment.clone().expect("an assessment");
+    let a = h
+        .state()
+        .world()
+        .analyses
+        .assessment
+        .clone()
+        .expect("an assessment");
     // The scene's ergonomics block holds the load statically: 6 kg in each hand is force
     // score 2 (McAtamney & Corlett 1993: 2-10 kg static or repeated), as `mannequin ergo`
     // scores the same file; without the block it would be 1 (intermittent).
@@ -444,6 +453,7 @@ fn the_ergonomics_panel_of_the_lift_shows_every_figure_with_its_source() {
     let lift = h
         .state()
         .world()
+        .analyses
         .lift
         .clone()
         .expect("the scene has a lift")
@@ -499,7 +509,7 @@ fn the_seated_reach_envelope_stays_out_of_the_seat_the_desk_and_the_floor() {
     let w = h.state().world();
     // The scene's ergonomics block says the trunk is well supported seated: trunk score 1
     // before its twist and side-bending adjustments (McAtamney & Corlett 1993, Figure 2).
-    let a = w.assessment.as_ref().expect("an assessment");
+    let a = w.analyses.assessment.as_ref().expect("an assessment");
     let o = ergonomics::RulaOptions::default();
     for s in [&a.rula.right, &a.rula.left] {
         let expect = 1

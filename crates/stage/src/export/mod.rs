@@ -307,18 +307,65 @@ pub fn export_to_path(input: &ExportInput<'_>, path: &Path) -> Result<Vec<PathBu
     }
 }
 
-/// The app's export: the world's model, posture, obstacles (scene obstacles and props) and
-/// measures to `path` (`.glb`, `.gltf` or `.bvh`).
-pub fn export_world(world: &crate::Session, path: &Path) -> Result<Vec<PathBuf>, ExportError> {
-    let mut obstacles = world.obstacles.clone();
-    obstacles.extend(world.props.iter().map(crate::scene::BoxProp::obstacle));
-    let extras = serde_json::json!({
-        "measures": world.measures,
-        "ergonomics": world.assessment,
+/// What a posture export stores in the scene's `extras` besides the anthropometry and the
+/// angles: the measures, the static torques by DOF name (N m; N for the root's
+/// translations) with the support forces of the standing feet, the ergonomic assessment (RULA,
+/// L4/L5, strength, balance, the scene's NIOSH lift) and, when given, the solve's report.
+pub fn posture_extras(
+    session: &crate::Session,
+    solve: Option<serde_json::Value>,
+) -> serde_json::Value {
+    let m = &*session.model;
+    let a = &session.analyses;
+    let torques: serde_json::Map<String, serde_json::Value> = m
+        .dof_names
+        .iter()
+        .zip(&a.torques)
+        .map(|(n, t)| (n.clone(), serde_json::json!(crate::finite_or_zero(*t))))
+        .collect();
+    let supports: Vec<serde_json::Value> = a
+        .supports
+        .iter()
+        .zip(&a.support_forces)
+        .map(|((_, name), f)| serde_json::json!({ "point": name, "force_n": f.to_array() }))
+        .collect();
+    // RULA, L4/L5, strength and balance, and the scene's NIOSH lift, each with its source,
+    // as `mannequin ergo --json` prints them.
+    let mut ergonomics = serde_json::to_value(&a.assessment).unwrap_or(serde_json::Value::Null);
+    if let (Some(Ok(lift)), Some(map)) = (&a.lift, ergonomics.as_object_mut()) {
+        map.insert(
+            "lift".into(),
+            serde_json::to_value(lift).unwrap_or(serde_json::Value::Null),
+        );
+    }
+    let mut extras = serde_json::json!({
+        "measures": a.measures,
+        "static_torques_nm": torques,
+        "supports": supports,
+        "ergonomics": ergonomics,
     });
+    if let (Some(solve), Some(map)) = (solve, extras.as_object_mut()) {
+        map.insert("solve".into(), solve);
+    }
+    extras
+}
+
+/// Exports the session's model, posture, objects (each shape drawn, whether it collides or
+/// not) and [`posture_extras`] to `path` (`.glb`, `.gltf` or `.bvh`, by its extension).
+pub fn export_session(
+    session: &crate::Session,
+    path: &Path,
+    solve: Option<serde_json::Value>,
+) -> Result<Vec<PathBuf>, ExportError> {
+    let obstacles: Vec<Obstacle> = session
+        .objects
+        .iter()
+        .flat_map(|o| o.shapes.iter().cloned())
+        .collect();
+    let extras = posture_extras(session, solve);
     let input = ExportInput {
-        model: &world.model,
-        q: &world.q,
+        model: &session.model,
+        q: &session.q,
         obstacles: &obstacles,
         extras: &extras,
         motion: None,
@@ -327,10 +374,10 @@ pub fn export_world(world: &crate::Session, path: &Path) -> Result<Vec<PathBuf>,
     export_to_path(&input, path)
 }
 
-/// The app's import: reads a posture exported by this program and applies it to the world
+/// The app's import: reads a posture exported by this program and applies it to the session
 /// (every DOF the file names, clamped to its range; the targets follow the new posture).
 /// Returns the imported posture; the world is unchanged on error.
-pub fn import_into_world(
+pub fn import_into_session(
     world: &mut crate::Session,
     path: &Path,
 ) -> Result<ImportedPosture, ExportError> {

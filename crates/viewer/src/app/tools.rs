@@ -71,10 +71,10 @@ impl MannequinApp {
     /// Adds an OBJ prop (drawn, and an obstacle of the solver). A file that cannot be read is
     /// a message.
     pub fn add_prop_file(&mut self, prop: &ObjProp) {
-        match prop.load(None) {
-            Ok(meshes) => {
-                let n = meshes.len();
-                self.world.obstacles.extend(meshes);
+        match stage::scene::SceneObject::obj(prop.clone(), None) {
+            Ok(object) => {
+                let n = object.shapes.len();
+                self.world.add_object(object);
                 self.notice = Some(format!("added {} ({n} parts)", prop.path));
                 self.request_solve();
             }
