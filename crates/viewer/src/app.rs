@@ -280,7 +280,9 @@ impl MannequinApp {
     /// eframe's (or a test's) wgpu render state; with `None` the viewport shows a message
     /// instead of the 3D view.
     pub fn new(options: AppOptions, gpu: Option<String>) -> Result<MannequinApp, ViewerError> {
-        let world = Session::from_scene(&options.scene)?;
+        let mut world = Session::from_scene(&options.scene)?;
+        // The scene's posture as every face gives it (see [`MannequinApp::open_scene`]).
+        world.solve_cold()?;
         let camera = options.scene.camera.unwrap_or_default();
         let mut app = MannequinApp {
             camera_fixed: options.scene.camera.is_some(),
@@ -356,7 +358,10 @@ impl MannequinApp {
     /// a view framing the avatar) and display layers. On error the current scene stays and
     /// the error is shown among the messages.
     pub fn open_scene(&mut self, scene: &Scene) -> Result<(), stage::StageError> {
-        let world = Session::from_scene(scene)?;
+        let mut world = Session::from_scene(scene)?;
+        // The posture every face gives this scene (`mannequin solve`, `render`, Python): the
+        // session's cold solve; the frames then go on from it.
+        world.solve_cold()?;
         self.world = world;
         self.history.clear();
         self.grasp_report = None;

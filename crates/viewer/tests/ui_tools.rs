@@ -100,21 +100,29 @@ fn the_torque_overlay_colours_the_body_and_shows_a_legend() {
     };
     h.run_steps(3);
     let vp = h.state().viewport_rect();
-    let skin_pixels = |h: &mut Harness<'static, MannequinApp>| {
-        let img = h.render().expect("render");
-        img.enumerate_pixels()
-            .filter(|(x, y, p)| {
-                vp.contains(egui::Pos2::new(*x as f32, *y as f32)) && common::is_skin(p)
-            })
-            .count()
-    };
-    let plain = skin_pixels(&mut h);
+    let plain_img = h.render().expect("render");
+    let skin: Vec<(u32, u32)> = plain_img
+        .enumerate_pixels()
+        .filter(|(x, y, p)| {
+            vp.contains(egui::Pos2::new(*x as f32, *y as f32)) && common::is_skin(p)
+        })
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    let plain = skin.len();
     h.get_by_label("Joint torques").click_accesskit();
     h.run_steps(2);
     h.get_by_label("colour the body by joint torque")
         .click_accesskit();
     h.run_steps(3);
-    let overlay = skin_pixels(&mut h);
+    // The skin's pixels take the torque colours: most of them change colour.
+    let coloured = h.render().expect("render");
+    let overlay = skin
+        .iter()
+        .filter(|&&(x, y)| {
+            let (a, b) = (plain_img.get_pixel(x, y).0, coloured.get_pixel(x, y).0);
+            (0..3).any(|k| (i32::from(a[k]) - i32::from(b[k])).abs() > 40)
+        })
+        .count();
     // The legend: a colour bar at the viewport's top right, red at its top, blue at its foot.
     let img = h.render().expect("render");
     common::save_shot("ui_tools", &img, "mannequin_kittest_torques.png");
@@ -127,8 +135,8 @@ fn the_torque_overlay_colours_the_body_and_shows_a_legend() {
     assert!(foot[2] > 150 && foot[0] < 90, "legend foot {foot:?}");
     assert!(plain > 2000, "{plain} skin pixels without the overlay");
     assert!(
-        overlay * 3 < plain,
-        "the overlay left {overlay} of {plain} skin-coloured pixels"
+        3 * overlay > 2 * plain,
+        "the overlay recoloured {overlay} of {plain} skin-coloured pixels"
     );
     // The largest static torques standing are in the lower body and spine, not the fingers.
     let w = h.state().world();
