@@ -95,6 +95,9 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+        /// Export the scene's initial posture instead of solving it first.
+        #[arg(long)]
+        no_solve: bool,
     },
     /// Solve every scene for every anthropometry preset in parallel; one CSV row per case.
     Batch {
@@ -530,6 +533,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             gltf,
             bvh,
             json,
+            no_solve,
         }) => crate::export_cmd::run(
             &scene,
             crate::export_cmd::Outputs {
@@ -538,6 +542,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                 bvh: bvh.as_deref(),
             },
             json,
+            no_solve,
         ),
         Some(Command::Batch {
             scenes,

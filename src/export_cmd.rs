@@ -9,9 +9,7 @@ use optim::motion::scene::MotionScene;
 use serde::Serialize;
 use stage::export::{ExportInput, MotionClip, bvh, gltf};
 
-use stage::session::TorqueForm;
-
-use crate::solve_cmd::{SolveOutput, solve};
+use crate::solve_cmd::{SolveOutput, read_scene};
 
 /// Where to export: exactly one of the three.
 #[derive(Debug, Clone, Copy)]
@@ -29,9 +27,11 @@ pub struct Outputs<'a> {
 struct ExportOutput<'a> {
     /// Files written.
     files: Vec<PathBuf>,
-    /// The solve.
-    #[serde(flatten)]
-    solve: &'a SolveOutput,
+    /// `solved` (the scene's predicted posture) or `initial` (`--no-solve`).
+    posture: &'static str,
+    /// The solve, when one ran.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    solve: Option<&'a SolveOutput>,
 }
 
 fn write(input: &ExportInput<'_>, out: Outputs<'_>) -> Result<Vec<PathBuf>> {
@@ -53,29 +53,43 @@ fn write(input: &ExportInput<'_>, out: Outputs<'_>) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// Runs `mannequin export`.
-pub fn run(scene_path: &Path, out: Outputs<'_>, json: bool) -> Result<()> {
+/// Runs `mannequin export`: the scene read once, the output paths checked, the posture solved
+/// once (or, with `no_solve`, the initial posture), then the files written.
+pub fn run(scene_path: &Path, out: Outputs<'_>, json: bool, no_solve: bool) -> Result<()> {
     let given = [out.glb, out.gltf, out.bvh].iter().flatten().count();
     if given != 1 {
         bail!("give one of --glb, --gltf or --bvh");
     }
-    // One read, one solve: the session every face shares.
-    let (report, session) = solve(scene_path, TorqueForm::Supported)?;
-    let solve_json = serde_json::json!({
-        "scene": scene_path.display().to_string(),
-        "status": report.status,
-        "iterations": report.iterations,
-        "objective": report.objective,
-        "max_violation": report.max_violation,
-        "solve_secs": report.solve_secs,
-        "residuals": report.residuals,
+    let scene = read_scene(scene_path)?;
+    for p in [out.glb, out.gltf, out.bvh].into_iter().flatten() {
+        stage::io::check_writable(p)?;
+    }
+    let mut session = crate::solve_cmd::session(&scene, scene_path)?;
+    let report = if no_solve {
+        None
+    } else {
+        let solved = session
+            .solve_cold()
+            .with_context(|| format!("solving scene {}", scene_path.display()))?;
+        Some(crate::solve_cmd::report(&session, &solved))
+    };
+    let solve_json = report.as_ref().map(|r| {
+        serde_json::json!({
+            "scene": scene_path.display().to_string(),
+            "status": r.status,
+            "iterations": r.iterations,
+            "objective": r.objective,
+            "max_violation": r.max_violation,
+            "solve_secs": r.solve_secs,
+            "residuals": r.residuals,
+        })
     });
-    // Measures, static torques and support forces, RULA, L4/L5, strength and balance (each
-    // with its source, as `mannequin ergo --json` prints them), and the solve.
     if let Some(Err(e)) = &session.analyses.lift {
         bail!("the lift block of {}: {e}", scene_path.display());
     }
-    let extras = stage::export::posture_extras(&session, Some(solve_json));
+    // Measures, static torques and support forces, RULA, L4/L5, strength and balance (each
+    // with its source, as `mannequin ergo --json` prints them), and the solve.
+    let extras = stage::export::posture_extras(&session, solve_json);
     let obstacles: Vec<optim::geometry::Obstacle> = session
         .objects
         .iter()
@@ -96,14 +110,20 @@ pub fn run(scene_path: &Path, out: Outputs<'_>, json: bool) -> Result<()> {
     if json {
         let o = ExportOutput {
             files,
-            solve: &report,
+            posture: if no_solve { "initial" } else { "solved" },
+            solve: report.as_ref(),
         };
         outln!("{}", serde_json::to_string_pretty(&o)?);
     } else {
-        outln!("status:          {}", report.status);
-        outln!("iterations:      {}", report.iterations);
-        outln!("max violation:   {:.3e}", report.max_violation);
-        outln!("solve time:      {:.3} ms", report.solve_secs * 1e3);
+        match &report {
+            Some(r) => {
+                outln!("status:          {}", r.status);
+                outln!("iterations:      {}", r.iterations);
+                outln!("max violation:   {:.3e}", r.max_violation);
+                outln!("solve time:      {:.3} ms", r.solve_secs * 1e3);
+            }
+            None => outln!("posture:         initial (not solved)"),
+        }
         for f in &files {
             outln!("exported:        {}", f.display());
         }

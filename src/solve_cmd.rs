@@ -93,18 +93,13 @@ pub struct BalanceOutput {
 
 /// Reads and parses a scene file, with the file name in every error.
 pub fn read_scene(path: &Path) -> Result<Scene> {
-    match Scene::load(path) {
-        Ok(s) => Ok(s),
-        Err(stage::StageError::SceneParse { source, .. }) => Err(anyhow::anyhow!(
-            "malformed scene: {source} (in scene {})",
-            path.display()
-        )),
-        Err(stage::StageError::SceneRead { source, .. }) => Err(anyhow::anyhow!(
-            "cannot read scene {}: {source}",
-            path.display()
-        )),
-        Err(e) => Err(e).with_context(|| format!("in scene {}", path.display())),
-    }
+    Scene::load(path).map_err(|e| match e {
+        // These name the file already.
+        stage::StageError::SceneParse { .. } | stage::StageError::SceneRead { .. } => {
+            anyhow::Error::from(e)
+        }
+        e => anyhow::Error::from(e).context(format!("in scene {}", path.display())),
+    })
 }
 
 /// The headless session of a scene (read from `path`, for the messages).

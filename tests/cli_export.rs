@@ -71,7 +71,18 @@ fn export_writes_glb_gltf_and_bvh_of_the_solved_posture() {
     let out = mannequin(&["export", &sc, "--gltf", s(&gltf)]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(String::from_utf8_lossy(&out.stdout).contains("status:"));
-    assert!(dir.join("reach.bin").is_file());
+    // The buffer is named after its content, and the .gltf names it.
+    let buffers: Vec<String> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("reach.") && n.ends_with(".bin"))
+        .collect();
+    assert_eq!(buffers.len(), 1, "{buffers:?}");
+    assert!(
+        std::fs::read_to_string(&gltf)
+            .expect("gltf")
+            .contains(&buffers[0])
+    );
     let out = mannequin(&["export", &sc, "--bvh", s(&bvh)]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(
@@ -236,9 +247,9 @@ fn a_failed_export_leaves_the_earlier_file_intact_and_says_why() {
         .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
         .collect();
     assert_eq!(names, ["old.glb"]);
-    // A .gltf and its .bin are written together: when the buffer cannot be written, both
+    // A .gltf and its buffer are written as one: when the buffer cannot be written, both
     // earlier files stay.
-    let (gltf, bin) = (dir.join("old.gltf"), dir.join("old.bin"));
+    let (gltf, bin) = (dir.join("old.gltf"), dir.join("old.0123456789abcdef.bin"));
     std::fs::write(&gltf, b"earlier json").expect("write");
     std::fs::write(&bin, b"earlier buffer").expect("write");
     let out = Command::new("bash")

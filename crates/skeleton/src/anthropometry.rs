@@ -19,11 +19,7 @@ impl std::str::FromStr for Sex {
         match s.to_ascii_lowercase().as_str() {
             "f" | "female" => Ok(Sex::Female),
             "m" | "male" => Ok(Sex::Male),
-            _ => Err(SkeletonError::InvalidAnthropometry {
-                field: "sex",
-                value: f64::NAN,
-                reason: "expected F or M",
-            }),
+            _ => Err(SkeletonError::InvalidSex(s.to_owned())),
         }
     }
 }

@@ -17,6 +17,9 @@ pub enum SkeletonError {
         /// Why it is rejected.
         reason: &'static str,
     },
+    /// A sex that is not F or M.
+    #[error("invalid sex '{0}' (expected F or M)")]
+    InvalidSex(String),
     /// A preset name that is not one of P5F, P50F, P95F, P5M, P50M, P95M.
     #[error("unknown preset '{0}' (expected one of P5F, P50F, P95F, P5M, P50M, P95M)")]
     UnknownPreset(String),

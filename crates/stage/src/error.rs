@@ -8,20 +8,20 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum StageError {
     /// A scene file could not be read.
-    #[error("cannot read scene file {path}: {source}")]
+    #[error("cannot read scene file {path}: {error}")]
     SceneRead {
         /// The file.
         path: PathBuf,
-        /// The IO error.
-        source: std::io::Error,
+        /// The IO error (in the message, not a separate cause: printed once).
+        error: std::io::Error,
     },
     /// A scene file is not valid scene JSON.
-    #[error("scene file {path} is not a valid scene: {source}")]
+    #[error("malformed scene: {error} (in scene {path})")]
     SceneParse {
         /// The file.
         path: PathBuf,
-        /// The JSON error (with line and column).
-        source: serde_json::Error,
+        /// The JSON error (with line and column; in the message, printed once).
+        error: serde_json::Error,
     },
     /// A scene is well-formed JSON but says something impossible (unknown DOF, bad value).
     #[error("invalid scene: {0}")]
@@ -41,14 +41,14 @@ pub enum StageError {
         name: String,
     },
     /// A file could not be written.
-    #[error("{what} {path}: {source}")]
+    #[error("{what} {path}: {error}")]
     Write {
         /// The file.
         path: PathBuf,
         /// What failed ("cannot create", ...).
         what: &'static str,
-        /// The IO error.
-        source: std::io::Error,
+        /// The IO error (in the message, printed once).
+        error: std::io::Error,
     },
     /// An OBJ file (human mesh or prop) could not be read or used.
     #[error("OBJ file {path}: {reason}")]

@@ -460,9 +460,9 @@ impl Scene {
     /// one OBJ paths are relative to (`None`: the working folder).
     pub fn from_json(text: &str, origin: Option<&Path>) -> Result<Scene, StageError> {
         let name = origin.map_or_else(|| PathBuf::from("scene"), Path::to_path_buf);
-        let parse_error = |source| StageError::SceneParse {
+        let parse_error = |error| StageError::SceneParse {
             path: name.clone(),
-            source,
+            error,
         };
         let invalid = |m: String| StageError::InvalidScene(format!("{}: {m}", name.display()));
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -552,9 +552,9 @@ impl Scene {
 
     /// Reads and parses a scene file.
     pub fn load(path: &Path) -> Result<Scene, StageError> {
-        let text = std::fs::read_to_string(path).map_err(|source| StageError::SceneRead {
+        let text = std::fs::read_to_string(path).map_err(|error| StageError::SceneRead {
             path: path.to_path_buf(),
-            source,
+            error,
         })?;
         Scene::from_json(&text, Some(path))
     }

@@ -244,7 +244,26 @@ fn gltf_posture_loads_back_with_the_model_frames_and_imports_exactly() {
     let gltf_path = dir.join("pose file.gltf");
     assert_eq!(export::export_to_path(&input, &glb).expect("glb").len(), 1);
     let written = export::export_to_path(&input, &gltf_path).expect("gltf");
-    assert_eq!(written, vec![gltf_path.clone(), dir.join("pose file.bin")]);
+    assert_eq!(written.len(), 2);
+    assert_eq!(written[0], gltf_path);
+    let bin = written[1].file_name().and_then(|n| n.to_str()).expect("name");
+    assert!(
+        bin.starts_with("pose file.") && bin.ends_with(".bin") && bin.len() == 30,
+        "{bin}"
+    );
+    // A second export with other geometry (no obstacles) replaces the pair and removes the
+    // old buffer.
+    let again = export::export_to_path(
+        &ExportInput {
+            obstacles: &[],
+            ..input
+        },
+        &gltf_path,
+    )
+    .expect("gltf");
+    assert_ne!(again[1], written[1]);
+    assert!(!written[1].exists() && again[1].exists());
+    export::export_to_path(&input, &gltf_path).expect("gltf");
     for path in [&glb, &gltf_path] {
         check_posture_file(path, &m, &q);
         let back = export::import_posture(path).expect("import");

@@ -683,26 +683,69 @@ pub fn write_glb(input: &ExportInput<'_>, path: &Path) -> Result<(), ExportError
     Ok(())
 }
 
-/// Exports `input` as `path` (`.gltf`) and its buffer beside it (same stem, `.bin`), written
-/// together by [`super::write_files_atomic`] (a failed write leaves both earlier files).
-/// Returns both paths.
+/// Exports `input` as `path` (`.gltf`) and its buffer beside it, named after its content
+/// (`{stem}.{hash}.bin`, [`crate::io::content_hash`]), so that a kill at any moment leaves
+/// either the old pair or the new one whole: the buffer is written first under its new name
+/// (the old `.gltf` still names the old buffer), then the `.gltf` is renamed over the old one
+/// in one step; the buffers of earlier exports of the same file are removed after that (a
+/// kill there leaves only an unreferenced buffer, which the next export removes). Every write
+/// is atomic ([`write_atomic`]). Returns both paths.
 pub fn write_gltf(input: &ExportInput<'_>, path: &Path) -> Result<Vec<PathBuf>, ExportError> {
     let asset = build(input)?;
-    let bin_path = path.with_extension("bin");
-    let bin_name = bin_path
+    let not_a_name = || ExportError::Invalid(format!("{}: not a file name", path.display()));
+    let stem = path
+        .file_stem()
+        .and_then(|n| n.to_str())
+        .ok_or_else(not_a_name)?
+        .to_owned();
+    let gltf_name = path
         .file_name()
         .and_then(|n| n.to_str())
-        .ok_or_else(|| ExportError::Invalid(format!("{}: not a file name", path.display())))?
+        .ok_or_else(not_a_name)?
         .to_owned();
-    let text = to_gltf_json(&asset, &percent_encode(&bin_name))?;
-    if bin_path == path {
+    let bin_name = format!("{stem}.{}.bin", crate::io::content_hash(&asset.bin));
+    if bin_name == gltf_name {
         return Err(ExportError::Invalid(format!(
             "{}: a .gltf needs a name other than its .bin",
             path.display()
         )));
     }
-    super::write_files_atomic(&[(&bin_path, &asset.bin), (path, &text)])?;
+    let bin_path = path.with_file_name(&bin_name);
+    let text = to_gltf_json(&asset, &percent_encode(&bin_name))?;
+    write_atomic(&bin_path, &asset.bin)?;
+    write_atomic(path, &text)?;
+    remove_old_buffers(path, &stem, &bin_name);
     Ok(vec![path.to_path_buf(), bin_path])
+}
+
+/// Whether `name` is a buffer [`write_gltf`] names for `stem`: `{stem}.{16 hex digits}.bin`.
+fn is_buffer_of(name: &str, stem: &str) -> bool {
+    name.strip_prefix(stem)
+        .and_then(|r| r.strip_prefix('.'))
+        .and_then(|r| r.strip_suffix(".bin"))
+        .is_some_and(|h| h.len() == 16 && h.bytes().all(|b| b.is_ascii_hexdigit()))
+}
+
+/// Removes the buffers of earlier exports of `path` other than `keep`, and the temporary
+/// files that killed exports of them left.
+fn remove_old_buffers(path: &Path, stem: &str, keep: &str) {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    crate::io::remove_stale_temps_of(&dir, |n| is_buffer_of(n, stem));
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        if let Some(n) = name.to_str()
+            && n != keep
+            && is_buffer_of(n, stem)
+        {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// A file name as a relative URI reference (RFC 3986): unreserved characters kept, every

@@ -17,9 +17,10 @@
 //! the root joint's channels.
 //!
 //! # Writes
-//! Every file is written atomically ([`crate::io::write_atomic`]; a `.gltf` and its `.bin`
-//! together, [`write_files_atomic`]): a failed export leaves an earlier file of the same name
-//! intact and reports the path and the reason.
+//! Every file is written atomically ([`crate::io::write_atomic`]; a `.gltf` and its buffer as
+//! one, by naming the buffer after its content, [`gltf::write_gltf`]): a failed or killed
+//! export leaves an earlier file of the same name intact, and a failure reports the path and
+//! the reason.
 
 pub mod bvh;
 pub mod gltf;
@@ -210,58 +211,6 @@ pub fn yup_from_zup_quat() -> DQuat {
     DQuat::from_mat3(&yup_from_zup())
 }
 
-/// Writes several files as one: each into a temporary file beside it, flushed, and only when
-/// every one is written are they renamed over their targets, in order. A failed write (disk
-/// full, a size limit, a missing directory) therefore leaves every earlier file intact, and
-/// removes the temporary files; only a failing rename after the first could leave a mixed
-/// set. Used for a `.gltf` and its `.bin`.
-pub fn write_files_atomic(files: &[(&Path, &[u8])]) -> Result<(), crate::error::StageError> {
-    use crate::error::StageError;
-    use std::io::Write;
-    let mut temps: Vec<PathBuf> = Vec::new();
-    let fail = |what: &'static str, p: &Path| {
-        let path = p.to_path_buf();
-        move |source| StageError::Write { path, what, source }
-    };
-    let staged = (|| {
-        for (path, bytes) in files {
-            let name = path.file_name().ok_or_else(|| StageError::Write {
-                path: path.to_path_buf(),
-                what: "is not a file path",
-                source: std::io::Error::from(std::io::ErrorKind::InvalidInput),
-            })?;
-            let tmp = path.with_file_name(format!(
-                ".{}.tmp-{}",
-                name.to_string_lossy(),
-                std::process::id()
-            ));
-            let mut f = std::fs::File::create(&tmp).map_err(fail("cannot create", &tmp))?;
-            temps.push(tmp.clone());
-            f.write_all(bytes).map_err(fail("cannot write", &tmp))?;
-            f.sync_all().map_err(fail("cannot flush", &tmp))?;
-        }
-        Ok(())
-    })();
-    if let Err(e) = staged {
-        for t in &temps {
-            let _ = std::fs::remove_file(t);
-        }
-        return Err(e);
-    }
-    for (k, ((path, _), tmp)) in files.iter().zip(&temps).enumerate() {
-        if let Err(source) = std::fs::rename(tmp, path) {
-            for t in &temps[k..] {
-                let _ = std::fs::remove_file(t);
-            }
-            return Err(StageError::Write {
-                path: path.to_path_buf(),
-                what: "cannot rename the temporary file to",
-                source,
-            });
-        }
-    }
-    Ok(())
-}
 
 /// Which file a path asks for, from its extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
