@@ -15,9 +15,15 @@ fn scene(name: &str) -> String {
 
 fn export(scene: &str, flag: &str, out: &Path) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_mannequin"));
-    c.args(["export", scene, flag, out.to_str().expect("utf-8"), "--no-solve"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null());
+    c.args([
+        "export",
+        scene,
+        flag,
+        out.to_str().expect("utf-8"),
+        "--no-solve",
+    ])
+    .stdout(Stdio::null())
+    .stderr(Stdio::null());
     c
 }
 
@@ -77,9 +83,17 @@ fn kill_test(flag: &str, file: &str, seed: u64) {
         assert!(back.model.nv() > 100);
     }
     // Most runs must die mid-way for the test to mean anything (the machine's load varies).
-    assert!(killed >= 30, "only {killed} of 100 runs were killed before they ended");
+    assert!(
+        killed >= 30,
+        "only {killed} of 100 runs were killed before they ended"
+    );
     // A run that finishes cleans up after the killed ones.
-    assert!(export(&scenes[0], flag, &out).status().expect("run").success());
+    assert!(
+        export(&scenes[0], flag, &out)
+            .status()
+            .expect("run")
+            .success()
+    );
     let left = names(&dir);
     let temps: Vec<&String> = left.iter().filter(|n| n.contains(".tmp-")).collect();
     assert!(temps.is_empty(), "temporary files left: {temps:?}");

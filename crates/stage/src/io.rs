@@ -191,7 +191,10 @@ mod tests {
         std::fs::write(&stale, b"half").unwrap();
         std::fs::write(&other, b"half").unwrap();
         write_atomic(&dir.join("a.glb"), b"whole").unwrap();
-        assert!(!stale.exists(), "the dead process's temporary file of a.glb is gone");
+        assert!(
+            !stale.exists(),
+            "the dead process's temporary file of a.glb is gone"
+        );
         assert!(other.exists(), "another file's temporary file stays");
         std::fs::remove_dir_all(&dir).unwrap();
     }
@@ -200,7 +203,11 @@ mod tests {
     fn writability_is_checked_before_the_work() {
         let dir = temp_dir("check");
         assert!(check_writable(&dir.join("out.glb")).is_ok());
-        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "the probe is removed");
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            0,
+            "the probe is removed"
+        );
         let e = check_writable(&dir.join("no/such/out.glb"))
             .unwrap_err()
             .to_string();

@@ -246,7 +246,10 @@ fn gltf_posture_loads_back_with_the_model_frames_and_imports_exactly() {
     let written = export::export_to_path(&input, &gltf_path).expect("gltf");
     assert_eq!(written.len(), 2);
     assert_eq!(written[0], gltf_path);
-    let bin = written[1].file_name().and_then(|n| n.to_str()).expect("name");
+    let bin = written[1]
+        .file_name()
+        .and_then(|n| n.to_str())
+        .expect("name");
     assert!(
         bin.starts_with("pose file.") && bin.ends_with(".bin") && bin.len() == 30,
         "{bin}"

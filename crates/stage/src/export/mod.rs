@@ -211,7 +211,6 @@ pub fn yup_from_zup_quat() -> DQuat {
     DQuat::from_mat3(&yup_from_zup())
 }
 
-
 /// Which file a path asks for, from its extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
