@@ -49,3 +49,6 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 
 echo "== cargo test"
 cargo test --workspace --locked
+
+echo "== fuzzing the readers (60 s a target; scripts/fuzz.sh)"
+scripts/fuzz.sh 60

@@ -42,6 +42,7 @@ pub struct CaseResult {
     /// The measures at the solution.
     pub measures: MeasureValues,
     /// Why the case could not be solved (the scene does not fit this body).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
 }
 
@@ -188,6 +189,7 @@ pub fn run(
     json: bool,
     quiet: bool,
 ) -> Result<()> {
+    crate::io::check_outputs(&[Some(csv)])?;
     if scene_paths.is_empty() {
         bail!("give at least one scene (--scenes A.json B.json ...)");
     }

@@ -155,6 +155,7 @@ pub fn cold_problem(seed: u64, spread: f64) -> Result<(PostureProblem, Vec<f64>)
 /// Runs `mannequin bench export-nlp`: solves the cold benchmark problem `runs` times and
 /// writes it, with our solution and median time, for `bench/compare_nlp.py`.
 pub fn run_export(out: &Path, runs: usize, seed: u64, spread: f64) -> Result<()> {
+    crate::io::check_outputs(&[Some(out)])?;
     let (p, q0) = cold_problem(seed, spread)?;
     let mut times = Vec::new();
     let mut last = None;

@@ -148,7 +148,7 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Override the handle's diameter (mm).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         diameter_mm: Option<f64>,
     },
     /// Muscle stress by NURBS finite elements: passive and active force-extension curves of
@@ -158,7 +158,7 @@ enum Command {
         #[arg(long)]
         muscle: String,
         /// Activation of the active curve, in [0, 1].
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
         activation: f64,
         /// Stretches L/L0 as FROM:TO:STEPS (STEPS values from FROM to TO inclusive).
         #[arg(long, default_value = "0.8:1.3:11")]
@@ -305,7 +305,7 @@ enum BenchCommand {
         seed: u64,
         /// How far the target posture is from neutral: each DOF moves by up to this fraction
         /// of its range.
-        #[arg(long, default_value_t = 0.15)]
+        #[arg(long, default_value_t = 0.15, allow_negative_numbers = true)]
         spread: f64,
     },
 }
@@ -317,20 +317,20 @@ struct BodyArgs {
     #[arg(long, conflicts_with_all = ["stature", "mass", "sex"])]
     preset: Option<String>,
     /// Stature in metres (custom body; needs --mass and --sex).
-    #[arg(long, requires_all = ["mass", "sex"])]
+    #[arg(long, requires_all = ["mass", "sex"], allow_negative_numbers = true)]
     stature: Option<f64>,
     /// Body mass in kilograms (custom body).
-    #[arg(long, requires_all = ["stature", "sex"])]
+    #[arg(long, requires_all = ["stature", "sex"], allow_negative_numbers = true)]
     mass: Option<f64>,
     /// Sex, F or M (custom body).
     #[arg(long, requires_all = ["stature", "mass"])]
     sex: Option<String>,
     /// Hand length in metres (wrist crease to tip of the middle finger); default scales the
     /// 50th-percentile hand with stature.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     hand_length: Option<f64>,
     /// Hand breadth in metres (metacarpale II to V).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     hand_breadth: Option<f64>,
 }
 
@@ -441,6 +441,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             avatar,
             json,
         }) => {
+            crate::io::check_outputs(&[Some(&png)])?;
             let scene = match (scene, default_scene) {
                 (Some(path), false) => crate::solve_cmd::read_scene(&path)?,
                 (None, true) => stage::Scene::default_scene(),
@@ -625,6 +626,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             json,
         ),
         Some(Command::ExportUrdf { body, out }) => {
+            crate::io::check_outputs(&[Some(&out)])?;
             let m = body.model()?;
             let name = m
                 .anthropometry

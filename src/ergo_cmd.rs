@@ -32,11 +32,13 @@ pub struct ErgoOutput {
     /// "solved" (the scene's predicted posture) or "initial" (`--no-solve`).
     pub posture: &'static str,
     /// Solver status when solved.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub solve_status: Option<String>,
     /// RULA, L4/L5 loads, strength percentages, balance on the standing feet.
     #[serde(flatten)]
     pub assessment: Assessment,
     /// The lift task and its lifting-equation result, when the scene describes a lift.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub lift: Option<LiftOutput>,
 }
 
@@ -191,6 +193,7 @@ fn scene_obstacles(
 
 /// Runs `mannequin reach-envelope`.
 pub fn run_reach(model: Model, args: &ReachArgs, obj: Option<&Path>, json: bool) -> Result<()> {
+    crate::io::check_outputs(&[obj])?;
     let hand = match args.hand.as_str() {
         "right" | "r" => Side::Right,
         "left" | "l" => Side::Left,

@@ -5,7 +5,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use optim::motion::MotionSolution;
-use optim::motion::scene::MotionScene;
 use serde::Serialize;
 use stage::export::{ExportInput, MotionClip, bvh, gltf};
 
@@ -144,10 +143,7 @@ pub fn export_motion(
     if glb.is_none() && bvh_path.is_none() {
         return Ok(Vec::new());
     }
-    let text = std::fs::read_to_string(scene_path)
-        .with_context(|| format!("cannot read motion scene {}", scene_path.display()))?;
-    let scene = MotionScene::from_json(&text)
-        .with_context(|| format!("in motion scene {}", scene_path.display()))?;
+    let scene = crate::motion_cmd::read_motion_scene(scene_path)?;
     let a = scene.anthropometry.anthropometry()?;
     let model = skeleton::body::build_body(&a)?;
     let tr = &sol.trajectory;

@@ -13,6 +13,7 @@ use optim::grasp::{GraspReport, GraspStudy, StudyObject, open_hand, solve_grasp}
 use serde::Serialize;
 use skeleton::Preset;
 use skeleton::body::build_body;
+use stage::finite_or_zero as finite;
 
 /// One body's grasp, as printed with `--json`.
 #[derive(Debug, Serialize)]
@@ -60,41 +61,41 @@ impl From<GraspReport> for ReportOut {
             solver_status: r.solver_status,
             iterations: r.iterations,
             solve_secs: r.solve_secs,
-            digits: r.digits,
-            palm_gap_m: r.palm_gap_m,
-            min_clearance_m: r.min_clearance_m,
-            joint_displacement: r.joint_displacement,
-            discomfort: r.discomfort,
-            angles_deg: r.angles_deg.into_iter().collect(),
+            // No number of the report leaves as JSON's null: a figure that is not finite (a
+            // failed solve's) is 0, and the status says the solve failed.
+            digits: r
+                .digits
+                .into_iter()
+                .map(|d| optim::grasp::DigitReport {
+                    gap_m: finite(d.gap_m),
+                    wrap_deg: finite(d.wrap_deg),
+                    closure_residual: finite(d.closure_residual),
+                    ..d
+                })
+                .collect(),
+            palm_gap_m: finite(r.palm_gap_m),
+            min_clearance_m: finite(r.min_clearance_m),
+            joint_displacement: finite(r.joint_displacement),
+            discomfort: finite(r.discomfort),
+            angles_deg: r
+                .angles_deg
+                .into_iter()
+                .map(|(k, v)| (k, finite(v)))
+                .collect(),
         }
     }
 }
 
-/// Reads the triangles of a Wavefront OBJ file (all its models; file units).
+/// Reads the triangles of a Wavefront OBJ file (all its objects, welded; file units), with
+/// the engine's one OBJ reader.
 pub fn load_obj(path: &Path) -> Result<TriMesh> {
-    let (models, _materials) = tobj::load_obj(path, &tobj::GPU_LOAD_OPTIONS)
-        .with_context(|| format!("cannot read OBJ {}", path.display()))?;
-    let mut vertices = Vec::new();
-    let mut triangles = Vec::new();
-    for m in &models {
-        let base = vertices.len() as u32;
-        vertices.extend(
-            m.mesh
-                .positions
-                .chunks_exact(3)
-                .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)),
-        );
-        triangles.extend(
-            m.mesh
-                .indices
-                .chunks_exact(3)
-                .map(|t| [base + t[0], base + t[1], base + t[2]]),
-        );
-    }
-    if triangles.is_empty() {
+    let objects = stage::obj::load_obj_objects(path)?;
+    let merged = stage::obj::merge_objects(&objects);
+    let vertices: Vec<DVec3> = merged.positions.iter().map(|p| p.as_dvec3()).collect();
+    if merged.triangles.is_empty() {
         bail!("OBJ {} has no triangles", path.display());
     }
-    TriMesh::new(vertices, triangles)
+    TriMesh::new(vertices, merged.triangles)
         .with_context(|| format!("OBJ {} has invalid indices or vertices", path.display()))
 }
 
@@ -120,6 +121,12 @@ pub fn study(path: &Path, diameter_mm: Option<f64>) -> Result<(GraspStudy, Vec<B
     let spec = study
         .spec(mesh)
         .with_context(|| format!("in scene {}", path.display()))?;
+    if study.bodies.is_empty() {
+        bail!(
+            "scene {}: the grasp study names no bodies (\"bodies\": [\"P5F\", ...])",
+            path.display()
+        );
+    }
     let mut out = Vec::new();
     for name in &study.bodies {
         let preset =

@@ -1,5 +1,5 @@
-//! File output that never leaves a half-written file behind (the viewer crate's
-//! implementation, shared by the app's screenshots and the CLI).
+//! File output that never leaves a half-written file behind (the engine's, `stage::io`), and
+//! standard output that survives a closed pipe.
 
 use std::io::Write;
 use std::path::Path;
@@ -11,6 +11,15 @@ use anyhow::Result;
 /// left untouched and the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(stage::io::write_atomic(path, bytes)?)
+}
+
+/// Checks, before any long work, that every output path given can be written (its folder
+/// exists and takes a file; [`stage::io::check_writable`]).
+pub fn check_outputs(paths: &[Option<&Path>]) -> Result<()> {
+    for p in paths.iter().flatten() {
+        stage::io::check_writable(p)?;
+    }
+    Ok(())
 }
 
 /// Encodes an 8-bit RGB image (`width x height`, rows top to bottom) as PNG bytes in memory,

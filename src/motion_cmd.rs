@@ -47,6 +47,7 @@ pub struct MotionOutput {
     pub collision_pairs: usize,
     /// Smallest sphere clearance of the candidate pairs on a grid four times finer than the
     /// time grid (m; negative: interpenetration; null without self-collision).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub min_clearance_m: Option<f64>,
     /// Torques at `t = 0` by DOF name (N m).
     pub initial_torques_nm: BTreeMap<String, f64>,
@@ -64,15 +65,33 @@ fn by_name(names: &[String], v: &[f64]) -> BTreeMap<String, f64> {
     names.iter().cloned().zip(v.iter().copied()).collect()
 }
 
+/// Reads a motion scene file: at most 64 MiB, no key twice, then the format of
+/// `optim::motion::scene`; the file's name in every error.
+pub fn read_motion_scene(path: &Path) -> Result<MotionScene> {
+    let len = std::fs::metadata(path)
+        .with_context(|| format!("cannot read motion scene {}", path.display()))?
+        .len();
+    if len > stage::scene::MAX_SCENE_BYTES {
+        anyhow::bail!(
+            "motion scene {}: {len} bytes, at most {} are read",
+            path.display(),
+            stage::scene::MAX_SCENE_BYTES
+        );
+    }
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read motion scene {}", path.display()))?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    stage::json::check(text)
+        .map_err(|e| anyhow::anyhow!("malformed motion scene: {e} (in {})", path.display()))?;
+    MotionScene::from_json(text).with_context(|| format!("in motion scene {}", path.display()))
+}
+
 /// Solves a motion scene file; `progress` sees every report of the solver.
 pub fn solve(
     path: &Path,
     progress: &mut dyn FnMut(&MotionProgress),
 ) -> Result<(MotionOutput, MotionSolution)> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read motion scene {}", path.display()))?;
-    let scene = MotionScene::from_json(&text)
-        .with_context(|| format!("in motion scene {}", path.display()))?;
+    let scene = read_motion_scene(path)?;
     let t0 = std::time::Instant::now();
     let mut compiled = scene
         .compile()
@@ -243,6 +262,7 @@ pub fn run(
     quiet: bool,
     (glb, bvh): (Option<&Path>, Option<&Path>),
 ) -> Result<()> {
+    crate::io::check_outputs(&[csv, png_path, glb, bvh])?;
     // A bar on a terminal; otherwise a line every tenth iteration and the last one.
     let bar = crate::progress::Progress::new(
         optim::motion::default_sqp_options().max_iterations as u64,

@@ -9,7 +9,6 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use muscle::static_opt::{PAPER_EXAMPLE_TORQUES_NM, paper_example};
 use muscle::{ActivationStatus, PostureActivations};
-use optim::motion::scene::MotionScene;
 use serde::Serialize;
 use skeleton::Model;
 
@@ -73,6 +72,7 @@ pub fn run(
     csv: Option<&Path>,
     json: bool,
 ) -> Result<()> {
+    crate::io::check_outputs(&[csv])?;
     match (paper, scene) {
         (true, Some(_)) => bail!("give either --paper-example or a scene, not both"),
         (true, None) => paper_run(json),
@@ -268,10 +268,7 @@ pub fn motion_csv(
 }
 
 fn motion_run(path: &Path, csv: Option<&Path>, json: bool) -> Result<()> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read motion scene {}", path.display()))?;
-    let scene = MotionScene::from_json(&text)
-        .with_context(|| format!("in motion scene {}", path.display()))?;
+    let scene = crate::motion_cmd::read_motion_scene(path)?;
     let (report, sol) = crate::motion_cmd::solve(path, &mut |_| {})?;
     let tr = &sol.trajectory;
     // The muscles live on the full body of the same anthropometry; the motion's DOF are a

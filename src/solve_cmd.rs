@@ -77,15 +77,21 @@ pub struct SolveOutput {
     /// The balance constraint's state, when the scene has one (a standing foot).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub balance: Option<BalanceOutput>,
+    /// The figures that came out as no number (NaN or infinite) and are reported as 0; the
+    /// status is then `NumericalFailure`. Empty (and left out) normally.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub non_finite: Vec<&'static str>,
 }
 
 /// Where the solved posture's centre of pressure lies ([`optim::posture::Balance`]).
 #[derive(Debug, Serialize)]
 pub struct BalanceOutput {
     /// Centre of pressure of the body weight and the loads on the floor (m, world x and y);
-    /// `None` when the loads leave no downward force.
+    /// left out when the loads leave no downward force.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub centre_of_pressure_m: Option<[f64; 2]>,
     /// Its distance inside the support polygon shrunk by the margin (m; negative outside).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub margin_m: Option<f64>,
     /// The margin the support polygon was shrunk by (m).
     pub shrunk_by_m: f64,
@@ -130,6 +136,25 @@ pub fn report(session: &Session, solve: &ColdSolve) -> SolveOutput {
             force_n: f.to_array().map(finite),
         })
         .collect();
+    let mut non_finite = Vec::new();
+    let kkt = solve.report.map_or(0.0, |r| r.kkt_residual);
+    for (v, name) in [
+        (solve.summary.objective, "objective"),
+        (solve.summary.max_violation, "max_violation"),
+        (kkt, "kkt_residual"),
+    ] {
+        // The standard IK has no objective.
+        let no_objective = name == "objective" && solve.report.is_none();
+        if !(v.is_finite() || no_objective) {
+            non_finite.push(name);
+        }
+    }
+    if session.residuals.iter().any(|r| !r.value.is_finite()) {
+        non_finite.push("residuals");
+    }
+    if a.torques.iter().any(|t| !t.is_finite()) {
+        non_finite.push("static torques");
+    }
     let total = a.support_forces.iter().copied().sum::<glam::DVec3>();
     let weight = skeleton::GRAVITY * model.total_mass_kg()
         + session
@@ -138,15 +163,16 @@ pub fn report(session: &Session, solve: &ColdSolve) -> SolveOutput {
             .map(|l| l.force_in_world)
             .sum::<glam::DVec3>();
     SolveOutput {
-        status: match solve.report {
-            Some(r) => format!("{:?}", r.status),
-            None => format!("{:?}", solve.summary.status),
+        status: match (solve.report, non_finite.is_empty()) {
+            (_, false) => "NumericalFailure".to_owned(),
+            (Some(r), true) => format!("{:?}", r.status),
+            (None, true) => format!("{:?}", solve.summary.status),
         },
         iterations: solve.summary.iterations,
         objective: finite(solve.summary.objective),
         measures: a.measures,
         max_violation: finite(solve.summary.max_violation),
-        kkt_residual: finite(solve.report.map_or(0.0, |r| r.kkt_residual)),
+        kkt_residual: finite(kkt),
         solve_secs: solve.summary.secs,
         residuals: session
             .residuals
@@ -179,6 +205,7 @@ pub fn report(session: &Session, solve: &ColdSolve) -> SolveOutput {
             margin_m: b.margin_m.map(finite),
             shrunk_by_m: b.shrunk_by_m,
         }),
+        non_finite,
     }
 }
 
@@ -204,6 +231,7 @@ pub fn run(path: &Path, json: bool, out: Option<&Path>, hanging: bool) -> Result
     } else {
         TorqueForm::Supported
     };
+    crate::io::check_outputs(&[out])?;
     let (report, _) = solve(path, form)?;
     if let Some(out) = out {
         let text = serde_json::to_string_pretty(&report.posture)?;

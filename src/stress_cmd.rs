@@ -95,6 +95,7 @@ pub fn run(
     png_path: Option<&Path>,
     json: bool,
 ) -> Result<()> {
+    crate::io::check_outputs(&[csv, png_path])?;
     if !(0.0..=1.0).contains(&activation) {
         bail!("--activation must be in [0, 1], got {activation}");
     }

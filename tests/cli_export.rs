@@ -267,7 +267,7 @@ fn a_failed_export_leaves_the_earlier_file_intact_and_says_why() {
     assert_eq!(std::fs::read_dir(&dir).expect("dir").count(), 3);
     std::fs::remove_file(&gltf).expect("rm");
     std::fs::remove_file(&bin).expect("rm");
-    // A path whose parent is a file.
+    // A path whose parent is a file: refused before the solve.
     let out = mannequin(&[
         "export",
         &scene("reach-one-hand.json"),
@@ -277,7 +277,7 @@ fn a_failed_export_leaves_the_earlier_file_intact_and_says_why() {
     assert!(!out.status.success());
     let err = stderr(&out);
     assert!(
-        err.contains("cannot create") && err.contains("x.bvh"),
+        err.contains("cannot write") && err.contains("x.bvh") && out.stdout.is_empty(),
         "{err}"
     );
     assert_eq!(std::fs::read(&glb).expect("old file"), b"an earlier export");

@@ -88,11 +88,13 @@ pub struct Assessment {
     /// Joint torques against population strength (rows with and without data).
     pub strength: Vec<JointStrength>,
     /// The row with the largest percentage of strength (the joint that limits the task).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub limiting_joint: Option<JointStrength>,
     /// Joints without strength data.
     pub strength_no_data: &'static str,
     /// Whether the supports ([`Assessor::set_supports`]) hold the posture by pushing on the
     /// floor; `None` with fewer than three supports not on a line.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub balance: Option<SupportBalance>,
 }
 

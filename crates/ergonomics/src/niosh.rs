@@ -121,7 +121,8 @@ pub struct Multipliers {
     pub cm: f64,
     /// Recommended weight limit (kg or lb).
     pub rwl: f64,
-    /// Lifting index.
+    /// Lifting index (infinite, and left out of JSON, when the RWL here is 0).
+    #[serde(skip_serializing_if = "is_unbounded")]
     pub li: f64,
 }
 
@@ -131,15 +132,31 @@ pub struct LiftResult {
     /// At the origin.
     pub origin: Multipliers,
     /// At the destination (when significant control is needed there).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub destination: Option<Multipliers>,
     /// Vertical travel distance D (cm or in).
     pub travel: f64,
     /// The task's RWL: the smaller of origin and destination.
     pub rwl: f64,
-    /// The task's lifting index.
+    /// The task's lifting index; unbounded (infinite, and left out of JSON, which has no
+    /// number for it) when the RWL is 0: see [`LiftResult::unbounded`].
+    #[serde(skip_serializing_if = "is_unbounded")]
     pub li: f64,
+    /// Why the lifting index is unbounded, when it is: a multiplier of 0 (H, V or D beyond
+    /// the equation's range, an asymmetry over 135 degrees, a frequency beyond the table).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unbounded: Option<&'static str>,
     /// The source.
     pub source: &'static str,
+}
+
+/// Why a lifting index is unbounded ([`LiftResult::unbounded`]).
+pub const UNBOUNDED_LI: &str = "the recommended weight limit is 0: a multiplier is 0 (the \
+horizontal distance, the height, the travel or the asymmetry beyond the equation's range, or a \
+frequency beyond its table), so every load exceeds it";
+
+fn is_unbounded(li: &f64) -> bool {
+    !li.is_finite()
 }
 
 /// Frequency multiplier table (Waters et al. 1993, Table 5): rows by lifts/min (0.2, 0.5, 1,
@@ -354,6 +371,7 @@ pub fn evaluate_rounded(t: &LiftTask, rounding: Rounding) -> Result<LiftResult, 
         travel: d,
         rwl,
         li,
+        unbounded: (!li.is_finite()).then_some(UNBOUNDED_LI),
         source: SOURCE,
     })
 }

@@ -132,6 +132,7 @@ pub struct ReachEnvelope {
     /// Obstacles honoured.
     pub obstacles: usize,
     /// Floor honoured (m), if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub floor_z_m: Option<f64>,
     /// Method and solver, for the record.
     pub source: &'static str,
@@ -160,6 +161,12 @@ pub struct ReachProblem {
     last_reached: Option<Vec<f64>>,
 }
 
+/// Most latitude rings of a reach envelope (one every 2 degrees).
+pub const MAX_RINGS: usize = 90;
+
+/// Most directions per ring of a reach envelope (one a degree).
+pub const MAX_SEGMENTS: usize = 360;
+
 impl ReachProblem {
     /// Builds the problem for `model` (the 105-DOF body or one with its names).
     ///
@@ -168,14 +175,16 @@ impl ReachProblem {
         let positive = |x: f64| x.is_finite() && x > 0.0;
         if !positive(options.max_distance_m)
             || !positive(options.tolerance_m)
-            || options.rings == 0
-            || options.segments < 3
+            || options.max_distance_m > 10.0
+            || !(1..=MAX_RINGS).contains(&options.rings)
+            || !(3..=MAX_SEGMENTS).contains(&options.segments)
             || options.floor_z_m.is_some_and(|z| !z.is_finite())
         {
-            return Err(ErgoError::Invalid(
-                "reach: needs rings >= 1, segments >= 3, positive distances and a finite floor"
-                    .into(),
-            ));
+            return Err(ErgoError::Invalid(format!(
+                "reach: needs 1..={MAX_RINGS} rings, 3..={MAX_SEGMENTS} segments, positive \
+                 distances (at most 10 m) and a finite floor (got {} rings, {} segments)",
+                options.rings, options.segments
+            )));
         }
         let s = options.hand.prefix();
         let pin = |p: &str| TargetSpec {

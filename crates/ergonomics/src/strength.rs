@@ -63,8 +63,10 @@ pub struct JointStrength {
     /// Torque demand (N m, magnitude).
     pub torque_nm: f64,
     /// Population mean strength in that direction (N m); `None` without data.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub strength_nm: Option<f64>,
     /// Demand as a percentage of the strength; `None` without data.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub percent: Option<f64>,
     /// Source of the strength.
     pub source: &'static str,

@@ -376,6 +376,13 @@ pub fn reduced_collision_set(
     Ok((spheres, pairs))
 }
 
+/// Most control points per joint of a motion: with the 21-DOF upper body the SQP's dense
+/// matrices stay under about 20 MB.
+pub const MAX_CONTROL_POINTS: usize = 60;
+
+/// Most intervals of a motion's time grid (duration / time step).
+pub const MAX_GRID_INTERVALS: usize = 2000;
+
 /// Everything that defines a motion problem.
 #[derive(Debug, Clone)]
 pub struct MotionSpec {
@@ -622,6 +629,13 @@ impl MotionProblem {
                 2 * tie + 1
             ));
         }
+        if spec.control_points > MAX_CONTROL_POINTS {
+            return invalid(format!(
+                "{} control points per joint: at most {MAX_CONTROL_POINTS} (the dense SQP's \
+                 memory grows with the square of their number)",
+                spec.control_points
+            ));
+        }
         let spline = BSpline::new(spec.control_points, spec.duration_s)
             .ok_or_else(|| MotionError::Invalid("duration must be finite and positive".into()))?;
         let dt = spec.time_step_s;
@@ -636,8 +650,10 @@ impl MotionProblem {
                 spec.duration_s
             ));
         }
-        if intervals > 100_000.0 {
-            return invalid("more than 100000 grid intervals");
+        if intervals > MAX_GRID_INTERVALS as f64 {
+            return invalid(format!(
+                "{intervals} grid intervals (duration / time step): at most {MAX_GRID_INTERVALS}"
+            ));
         }
         let intervals = intervals as usize;
         let nk = intervals + 1;

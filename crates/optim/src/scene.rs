@@ -226,8 +226,10 @@ impl LoadSpec {
                 ));
             }
         };
-        if !f.is_finite() {
-            return Err(SceneError::Invalid("a load force is not finite".into()));
+        if !(f.is_finite() && f.length() <= MAX_LOAD_N) {
+            return Err(SceneError::Invalid(format!(
+                "a load ({f} N) must be finite and at most {MAX_LOAD_N} N (1,000 kg)"
+            )));
         }
         Ok(f)
     }
@@ -291,11 +293,28 @@ impl CompiledScene {
     }
 }
 
+/// Largest coordinate of a target, a look-at point or a plane offset (m): 1 km.
+pub const MAX_COORDINATE_M: f64 = 1000.0;
+
+/// Largest external load (N): the weight of 1,000 kg.
+pub const MAX_LOAD_N: f64 = 1000.0 * 9.81;
+
+/// Largest measure weight.
+pub const MAX_WEIGHT: f64 = 1e6;
+
+/// Most collision constraints of each kind (`max_self_collision`, `max_obstacle`).
+pub const MAX_COLLISION_ROWS: usize = 512;
+
+/// Largest collision margin (m).
+pub const MAX_COLLISION_MARGIN_M: f64 = 10.0;
+
 fn finite(v: DVec3, what: &str) -> Result<DVec3, SceneError> {
-    if v.is_finite() {
+    if v.is_finite() && v.abs().max_element() <= MAX_COORDINATE_M {
         Ok(v)
     } else {
-        Err(SceneError::Invalid(format!("{what} is not finite")))
+        Err(SceneError::Invalid(format!(
+            "{what} {v} must be finite and within {MAX_COORDINATE_M} m"
+        )))
     }
 }
 
@@ -362,8 +381,11 @@ impl Scene {
             });
         }
         for p in &self.planes {
-            if !p.offset.is_finite() {
-                return Err(SceneError::Invalid("a plane offset is not finite".into()));
+            if !(p.offset.is_finite() && p.offset.abs() <= MAX_COORDINATE_M) {
+                return Err(SceneError::Invalid(format!(
+                    "a plane offset ({}) must be finite and within {MAX_COORDINATE_M} m",
+                    p.offset
+                )));
             }
             problem.constraints.push(PostureConstraint::Plane {
                 point: p.at.resolve(m)?,
@@ -392,9 +414,28 @@ impl Scene {
             (w.vision, "vision"),
             (w.head_tilt, "head_tilt"),
         ] {
-            if !v.is_finite() || v < 0.0 {
+            if !(v.is_finite() && (0.0..=MAX_WEIGHT).contains(&v)) {
                 return Err(SceneError::Invalid(format!(
-                    "objective weight {name} must be finite and non-negative"
+                    "objective weight {name} ({v}) must be within 0..={MAX_WEIGHT}"
+                )));
+            }
+        }
+        let o = &self.options;
+        if !(o.collision_margin_m.is_finite()
+            && (0.0..=MAX_COLLISION_MARGIN_M).contains(&o.collision_margin_m))
+        {
+            return Err(SceneError::Invalid(format!(
+                "options.collision_margin_m ({}) must be within 0..={MAX_COLLISION_MARGIN_M} m",
+                o.collision_margin_m
+            )));
+        }
+        for (v, name) in [
+            (o.max_self_collision, "max_self_collision"),
+            (o.max_obstacle, "max_obstacle"),
+        ] {
+            if v > MAX_COLLISION_ROWS {
+                return Err(SceneError::Invalid(format!(
+                    "options.{name} ({v}) must be at most {MAX_COLLISION_ROWS}"
                 )));
             }
         }

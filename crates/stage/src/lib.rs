@@ -10,7 +10,8 @@
 //! - [`avatar`], [`skinning`], [`obj_avatar`]: the skinned avatar surface (procedural or an OBJ
 //!   human mesh bound to the skeleton).
 //! - [`export`]: glTF 2.0, BVH, glTF posture import; [`obj`], [`props`]: OBJ reading and the
-//!   shipped props; [`io`]: atomic writes.
+//!   shipped props; [`io`]: atomic, kill-safe writes; [`json`]: duplicate keys and nesting
+//!   checked before a file is read.
 //! - [`stance`]: the one rule for the feet that carry the body (floor, balance, supports).
 //! - [`standard_ik`]: the damped-least-squares IK shown beside the optimization-based one;
 //!   [`joint_groups`]: DOF grouped by anatomical joint; [`muscle_overlay`]: muscle activations
@@ -25,6 +26,7 @@ pub mod export;
 pub mod history;
 pub mod io;
 pub mod joint_groups;
+pub mod json;
 pub mod muscle_overlay;
 pub mod obj;
 pub mod obj_avatar;

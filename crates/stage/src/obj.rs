@@ -13,6 +13,9 @@ use glam::Vec3;
 
 use crate::error::StageError;
 
+/// Largest OBJ file read (bytes): 256 MiB, some ten million triangles.
+pub const MAX_OBJ_BYTES: u64 = 256 << 20;
+
 /// One object (an `o` or `g` run) of an OBJ file: welded vertices and triangles.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObjObject {
@@ -24,7 +27,7 @@ pub struct ObjObject {
     pub triangles: Vec<[u32; 3]>,
 }
 
-/// Maps an OBJ loading failure to the viewer's error, naming the file.
+/// Maps an OBJ loading failure to the engine's error, naming the file.
 fn obj_error(path: &Path, reason: impl Into<String>) -> StageError {
     StageError::Obj {
         path: path.to_path_buf(),
@@ -39,9 +42,23 @@ fn obj_error(path: &Path, reason: impl Into<String>) -> StageError {
 /// or has a non-finite coordinate.
 pub fn load_obj_objects(path: &Path) -> Result<Vec<ObjObject>, StageError> {
     let file = std::fs::File::open(path).map_err(|e| obj_error(path, e.to_string()))?;
-    let mut reader = std::io::BufReader::new(file);
+    let len = file.metadata().map(|m| m.len()).unwrap_or(0);
+    if len > MAX_OBJ_BYTES {
+        return Err(obj_error(
+            path,
+            format!("{len} bytes: at most {MAX_OBJ_BYTES} bytes (256 MiB) are read"),
+        ));
+    }
+    read_obj_objects(&mut std::io::BufReader::new(file), path)
+}
+
+/// [`load_obj_objects`] of OBJ text read from `reader` (`path` names it in the errors).
+pub fn read_obj_objects(
+    reader: &mut impl std::io::BufRead,
+    path: &Path,
+) -> Result<Vec<ObjObject>, StageError> {
     // Materials are not needed: every `mtllib` resolves to an empty material list.
-    let (models, _) = tobj::load_obj_buf(&mut reader, &tobj::GPU_LOAD_OPTIONS, |_| {
+    let (models, _) = tobj::load_obj_buf(reader, &tobj::GPU_LOAD_OPTIONS, |_| {
         Ok((Vec::new(), Default::default()))
     })
     .map_err(|e| obj_error(path, format!("not a readable OBJ file ({e})")))?;

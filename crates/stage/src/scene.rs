@@ -18,7 +18,9 @@
 //! Older keys still read: `posture` (for `initial_posture`), `anthropometry` as a bare preset
 //! name, `props` (boxes: `center_m`, `size_m`, `color`), the top-level `balance` and the
 //! `app` block's `feet_flat` and `balance` (now in `stance`). Unknown fields are errors, so a
-//! misspelt field never passes silently; a byte-order mark is accepted.
+//! misspelt field never passes silently, and so is a key given twice; a byte-order mark is
+//! accepted. Every number is checked, every count bounded ([`MAX_SHAPES`], [`MAX_TRIANGLES`],
+//! [`MAX_SCENE_BYTES`], and the limits of [`optim::scene`]).
 
 use std::path::{Path, PathBuf};
 
@@ -466,6 +468,7 @@ impl Scene {
         };
         let invalid = |m: String| StageError::InvalidScene(format!("{}: {m}", name.display()));
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        crate::json::check(text).map_err(parse_error)?;
         let value: Value = serde_json::from_str(text).map_err(parse_error)?;
         let Value::Object(mut map) = value else {
             return Err(invalid("a scene is a JSON object".into()));
@@ -550,12 +553,20 @@ impl Scene {
         Ok(scene)
     }
 
-    /// Reads and parses a scene file.
+    /// Reads and parses a scene file (at most [`MAX_SCENE_BYTES`]).
     pub fn load(path: &Path) -> Result<Scene, StageError> {
-        let text = std::fs::read_to_string(path).map_err(|error| StageError::SceneRead {
+        let read_error = |error| StageError::SceneRead {
             path: path.to_path_buf(),
             error,
-        })?;
+        };
+        let len = std::fs::metadata(path).map_err(read_error)?.len();
+        if len > MAX_SCENE_BYTES {
+            return Err(StageError::InvalidScene(format!(
+                "{}: {len} bytes, at most {MAX_SCENE_BYTES} bytes (64 MiB) are read",
+                path.display()
+            )));
+        }
+        let text = std::fs::read_to_string(path).map_err(read_error)?;
         Scene::from_json(&text, Some(path))
     }
 
@@ -693,6 +704,26 @@ impl Scene {
         if let Some(c) = &self.camera {
             c.validate().map_err(StageError::InvalidScene)?;
         }
+        let shapes: usize = self.objects.iter().map(|o| o.shapes.len()).sum();
+        if shapes > MAX_SHAPES {
+            return Err(StageError::InvalidScene(format!(
+                "{shapes} shapes in the scene's objects: at most {MAX_SHAPES}"
+            )));
+        }
+        let triangles: usize = self
+            .objects
+            .iter()
+            .flat_map(|o| &o.shapes)
+            .map(|s| match s {
+                Obstacle::Mesh(m) => m.triangles.len(),
+                _ => 0,
+            })
+            .sum();
+        if triangles > MAX_TRIANGLES {
+            return Err(StageError::InvalidScene(format!(
+                "{triangles} triangles in the scene's meshes: at most {MAX_TRIANGLES}"
+            )));
+        }
         for o in &self.objects {
             for s in &o.shapes {
                 check_shape(s)
@@ -711,6 +742,17 @@ impl Scene {
 
 /// Largest coordinate or size of an object (m): 1 km.
 pub const MAX_OBJECT_EXTENT_M: f64 = 1000.0;
+
+/// Largest scene file read (bytes): 64 MiB.
+pub const MAX_SCENE_BYTES: u64 = 64 << 20;
+
+/// Most shapes of a scene's objects (each OBJ file's objects count one each): the solver
+/// indexes them with 16 bits, and each is drawn.
+pub const MAX_SHAPES: usize = 4096;
+
+/// Most triangles of all of a scene's meshes together: what the renderer draws in one buffer
+/// and an export writes stay near 100 MB.
+pub const MAX_TRIANGLES: usize = 1_000_000;
 
 /// Whether a shape is finite, positive in size and within [`MAX_OBJECT_EXTENT_M`].
 fn check_shape(s: &Obstacle) -> Result<(), String> {
@@ -882,6 +924,9 @@ mod tests {
             r#"{"app": {"solver": "magic"}}"#,
             r#"{"stance": {"feet_flatt": true}}"#,
             r#"{"posture": {}, "initial_posture": {}}"#,
+            r#"{"options": {"self_colision": true}}"#,
+            r#"{"objectives": {"discomfortt": 1}}"#,
+            r#"{"anthropometry": {"preset": "P5F"}, "anthropometry": {"preset": "P95M"}}"#,
             "[1, 2]",
             "not json",
         ] {

@@ -327,6 +327,22 @@ fn import_rejects_a_skeleton_changed_after_export_and_non_mannequin_files() {
         .expect_err("tampered")
         .to_string();
     assert!(e.contains("r_elbow_flexion"), "{e}");
+    // A zero quaternion is no rotation at all, not a match.
+    let node = root["nodes"]
+        .as_array_mut()
+        .expect("nodes")
+        .iter_mut()
+        .find(|n| n["name"] == "r_elbow_flexion")
+        .expect("node");
+    node["rotation"] = serde_json::json!([0.0, 0.0, 0.0, 0.0]);
+    std::fs::write(&path, serde_json::to_vec(&root).expect("json")).expect("write");
+    let e = export::import_posture(&path)
+        .expect_err("zero quaternion")
+        .to_string();
+    assert!(
+        e.contains("r_elbow_flexion") && e.contains("unit quaternion"),
+        "{e}"
+    );
     // A glTF without our extras, and a file that is not glTF.
     root["scenes"][0]
         .as_object_mut()

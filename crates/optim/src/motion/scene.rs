@@ -224,6 +224,21 @@ impl MotionScene {
     /// Errors: unknown names, values out of range, and end hand targets that posture
     /// prediction cannot reach (residual above 1 mm).
     pub fn compile(&self) -> Result<CompiledMotion, SceneError> {
+        // The sizes first, before the end postures are solved.
+        if self.control_points > crate::motion::MAX_CONTROL_POINTS {
+            return invalid(format!(
+                "control_points ({}) must be at most {}",
+                self.control_points,
+                crate::motion::MAX_CONTROL_POINTS
+            ));
+        }
+        let intervals = self.duration_s / self.time_step_s;
+        if !(intervals.is_finite() && intervals <= crate::motion::MAX_GRID_INTERVALS as f64) {
+            return invalid(format!(
+                "duration_s / time_step_s ({intervals}) must be finite and at most {}",
+                crate::motion::MAX_GRID_INTERVALS
+            ));
+        }
         let model = self.build_model()?;
         let anthropometry = self.anthropometry.anthropometry()?;
         let mut reports = Vec::new();

@@ -62,11 +62,27 @@ fn format_error(path: &Path, reason: impl Into<String>) -> ExportError {
 /// in the scene's extras), names a body that cannot be built, or its joint nodes disagree
 /// with the stored angles.
 pub fn import_posture(path: &Path) -> Result<ImportedPosture, ExportError> {
-    let bytes = std::fs::read(path).map_err(|source| ExportError::Read {
+    let read_error = |error| ExportError::Read {
         path: PathBuf::from(path),
-        source,
-    })?;
-    let doc = ::gltf::Gltf::from_slice(&bytes)
+        error,
+    };
+    let len = std::fs::metadata(path).map_err(read_error)?.len();
+    if len > MAX_IMPORT_BYTES {
+        return Err(format_error(
+            path,
+            format!("{len} bytes: at most {MAX_IMPORT_BYTES} (256 MiB) are read"),
+        ));
+    }
+    let bytes = std::fs::read(path).map_err(read_error)?;
+    import_posture_bytes(&bytes, path)
+}
+
+/// Largest glTF file imported (bytes): 256 MiB.
+pub const MAX_IMPORT_BYTES: u64 = 256 << 20;
+
+/// [`import_posture`] of a file's bytes (`path` names it in the errors).
+pub fn import_posture_bytes(bytes: &[u8], path: &Path) -> Result<ImportedPosture, ExportError> {
+    let doc = ::gltf::Gltf::from_slice(bytes)
         .map_err(|e| format_error(path, format!("not a valid glTF file: {e}")))?;
     let scene = doc
         .default_scene()
@@ -121,11 +137,19 @@ pub fn import_posture(path: &Path) -> Result<ImportedPosture, ExportError> {
             return Err(format_error(path, format!("the node {name} is scaled")));
         }
         let expected = parent_from_joint(&model, i, q[i]);
-        let node_rot = DQuat::from_array(r.map(f64::from)).normalize();
+        let raw = DQuat::from_array(r.map(f64::from));
+        if !raw.is_finite() || (raw.length() - 1.0).abs() > 1e-3 {
+            return Err(format_error(
+                path,
+                format!("the node {name}'s rotation is not a unit quaternion: {r:?}"),
+            ));
+        }
+        let node_rot = raw.normalize();
         let exp_rot = DQuat::from_mat3(&expected.matrix3);
         let angle = 2.0 * node_rot.dot(exp_rot).abs().min(1.0).acos();
         let dist = DVec3::from_array(t.map(f64::from)).distance(expected.translation);
-        if angle > ROTATION_TOLERANCE_RAD || dist > TRANSLATION_TOLERANCE_M {
+        // Written so that a NaN fails too.
+        if !(angle <= ROTATION_TOLERANCE_RAD && dist <= TRANSLATION_TOLERANCE_M) {
             return Err(format_error(
                 path,
                 format!(

@@ -33,7 +33,7 @@ use glam::{DMat3, DQuat};
 use optim::geometry::Obstacle;
 use skeleton::Model;
 
-pub use import::{ImportedPosture, import_posture};
+pub use import::{ImportedPosture, import_posture, import_posture_bytes};
 
 /// Errors of exporting or importing.
 #[derive(Debug, thiserror::Error)]
@@ -45,17 +45,17 @@ pub enum ExportError {
     /// Writing a file failed (the earlier file, if any, is intact), or the avatar or the
     /// model could not be built.
     #[error(transparent)]
-    Viewer(#[from] crate::error::StageError),
+    Stage(#[from] crate::error::StageError),
     /// The model rejected a posture.
     #[error("model: {0}")]
     Model(#[from] skeleton::SkeletonError),
     /// Reading a file failed.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}: {error}")]
     Read {
         /// The file.
         path: PathBuf,
-        /// The reason.
-        source: std::io::Error,
+        /// The reason (in the message, printed once).
+        error: std::io::Error,
     },
     /// The file is not a glTF this program can read, or not one it wrote.
     #[error("{path}: {reason}")]
