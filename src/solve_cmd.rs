@@ -27,6 +27,15 @@ pub struct ResidualOutput {
     pub residual: f64,
 }
 
+/// A row of the problem the solved posture violates.
+#[derive(Debug, Clone, Serialize)]
+pub struct ViolationOutput {
+    /// What it is ("right hand", "r_hand sphere 41 in obstacle 0", ...).
+    pub row: String,
+    /// By how much (m, or m^2 for sphere pairs).
+    pub violation: f64,
+}
+
 /// A contact the body stands on and the force the floor applies there.
 #[derive(Debug, Clone, Serialize)]
 pub struct SupportOutput {
@@ -77,6 +86,11 @@ pub struct SolveOutput {
     /// The balance constraint's state, when the scene has one (a standing foot).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub balance: Option<BalanceOutput>,
+    /// Every row the posture violates beyond the solver's tolerance (the hard constraints an
+    /// `Unreachable` posture could not meet: pins, planes, obstacles, self-collision,
+    /// balance), with its violation; left out when all are met.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub violated: Vec<ViolationOutput>,
     /// The figures that came out as no number (NaN or infinite) and are reported as 0; the
     /// status is then `NumericalFailure`. Empty (and left out) normally.
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -205,6 +219,14 @@ pub fn report(session: &Session, solve: &ColdSolve) -> SolveOutput {
             margin_m: b.margin_m.map(finite),
             shrunk_by_m: b.shrunk_by_m,
         }),
+        violated: solve
+            .violated
+            .iter()
+            .map(|(row, v)| ViolationOutput {
+                row: row.clone(),
+                violation: finite(*v),
+            })
+            .collect(),
         non_finite,
     }
 }
@@ -267,6 +289,9 @@ pub fn run(path: &Path, json: bool, out: Option<&Path>, hanging: bool) -> Result
                 ),
                 _ => outln!("balance: the loads leave no downward force"),
             }
+        }
+        for v in &report.violated {
+            outln!("violated: {} by {:.3e}", v.row, v.violation);
         }
         for r in &report.residuals {
             outln!(

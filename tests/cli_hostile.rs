@@ -352,3 +352,48 @@ fn random_solves_never_print_null_for_a_number() {
     assert!(!text.contains("null"), "{text}");
     assert!(text.contains("\"unbounded\""), "{text}");
 }
+
+#[test]
+fn infeasible_hard_constraints_end_unreachable_with_the_closest_posture() {
+    for (name, extra) in [
+        // A pin against a plane: the pinned hand cannot rise above 1.5 m.
+        (
+            "pin-plane",
+            r#""targets": [{"point": "r_palm", "pin": true}, {"point": "l_heel", "pin": true},
+                {"point": "r_heel", "pin": true}],
+               "planes": [{"point": "r_palm", "normal": [0, 0, 1], "offset": 1.5, "side": "above"}]"#,
+        ),
+        // Two planes that disagree.
+        (
+            "two-planes",
+            r#""targets": [{"point": "l_heel", "pin": true}, {"point": "r_heel", "pin": true}],
+               "planes": [{"point": "r_elbow", "normal": [0, 0, 1], "offset": 1.0},
+                          {"point": "r_elbow", "normal": [0, 0, 1], "offset": 1.2}]"#,
+        ),
+    ] {
+        let s = write(
+            &format!("{name}.json"),
+            &format!(r#"{{{extra}, "frozen": ["hands"]}}"#),
+        );
+        let out = mannequin(&["solve", &s, "--json"]);
+        assert!(
+            out.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        assert_eq!(v["status"], "Unreachable", "{name}: {}", v["status"]);
+        let violated = v["violated"].as_array().expect("the violated rows");
+        assert!(
+            violated
+                .iter()
+                .any(|r| r["row"].as_str().is_some_and(|n| n.starts_with("plane"))),
+            "{name}: {violated:?}"
+        );
+        assert!(
+            violated
+                .iter()
+                .all(|r| r["violation"].as_f64().is_some_and(|x| x > 0.0))
+        );
+    }
+}

@@ -217,14 +217,28 @@ pub fn closest_on_triangle(a: DVec3, b: DVec3, c: DVec3, p: DVec3) -> DVec3 {
 /// Signed distance to a closed mesh: the distance to the closest triangle, negative when `p`
 /// lies behind that triangle's face (inside).
 pub fn mesh_signed_distance(mesh: &TriMesh, p: DVec3) -> (f64, DVec3) {
+    let mut d2_min = f64::INFINITY;
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
+        d2_min = d2_min.min((p - closest_on_triangle(a, b, c, p)).length_squared());
+    }
+    // Where the closest point is a vertex or an edge that several triangles share, their
+    // normals disagree: the side is the one of the triangle whose normal points most towards
+    // `p` (outside, some adjacent face faces `p`; inside, none does).
+    let tie = d2_min * (1.0 + 1e-9) + 1e-24;
     let mut best = (f64::INFINITY, DVec3::Z, DVec3::Z);
+    let mut best_dot = f64::NEG_INFINITY;
     for t in &mesh.triangles {
         let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
         let q = closest_on_triangle(a, b, c, p);
         let d2 = (p - q).length_squared();
-        if d2 < best.0 {
+        if d2 <= tie {
             let normal = (b - a).cross(c - a).normalize_or_zero();
-            best = (d2, q, normal);
+            let dot = (p - q).dot(normal);
+            if dot > best_dot {
+                best_dot = dot;
+                best = (d2, q, normal);
+            }
         }
     }
     let (d2, q, normal) = best;

@@ -604,7 +604,63 @@ fn solve_phase(
 /// again tells targets that only seemed unreachable (phase 1 stopped early) from those that
 /// are. When only hard constraints are violated, the SQP's elastic mode
 /// ([`SqpOptions::elastic_mode`]) returns the point closest to meeting them.
+///
+/// The collision pairs follow the solve: the pairs near `q0` become constraints
+/// ([`PostureProblem::prepare`]); when the solution overlaps a pair that was not one of
+/// them (a sphere inside an obstacle far from `q0`, which no constraint near `q0` saw, or a
+/// self-collision pair), those pairs are required ([`PostureProblem::require_pairs`]) and the
+/// problem is solved again from `q0`, until the solution overlaps nothing new (at most
+/// [`MAX_PAIR_ROUNDS`] solves; a solution that still overlaps is a
+/// [`SqpStatus::NumericalFailure`]). The report counts the iterations and the time of every
+/// solve.
 pub fn solve_posture(
+    problem: PostureProblem,
+    q0: &[f64],
+    options: SqpOptions,
+) -> (PostureSolution, PostureProblem) {
+    let mut problem = problem;
+    let (mut required_self, mut required_obstacle) = (Vec::new(), Vec::new());
+    let (mut found_self, mut found_obstacle) = (Vec::new(), Vec::new());
+    let (mut iterations, mut evaluations, mut qp_iterations, mut secs) = (0, 0, 0, 0.0);
+    let mut round = 0;
+    loop {
+        problem.require_pairs(&required_self, &required_obstacle);
+        let (mut sol, p) = solve_posture_once(problem, q0, options);
+        problem = p;
+        round += 1;
+        iterations += sol.report.iterations;
+        evaluations += sol.report.evaluations;
+        qp_iterations += sol.report.qp_iterations;
+        secs += sol.report.secs;
+        found_self.clear();
+        found_obstacle.clear();
+        let _ = problem.overlapping_pairs(&sol.q, &mut found_self, &mut found_obstacle);
+        found_self.retain(|p| !required_self.contains(p));
+        found_obstacle.retain(|p| !required_obstacle.contains(p));
+        let done = found_self.is_empty() && found_obstacle.is_empty();
+        if done || round >= MAX_PAIR_ROUNDS {
+            sol.report.iterations = iterations;
+            sol.report.evaluations = evaluations;
+            sol.report.qp_iterations = qp_iterations;
+            sol.report.secs = secs;
+            if !done {
+                // Still overlapping after the last round: not a solution.
+                sol.report.status = SqpStatus::NumericalFailure;
+            }
+            // The last check ran forward kinematics at the solution: the problem's data holds
+            // its kinematics, as the callers read them.
+            return (sol, problem);
+        }
+        required_self.extend_from_slice(&found_self);
+        required_obstacle.extend_from_slice(&found_obstacle);
+    }
+}
+
+/// Most solves of [`solve_posture`] while it adds the collision pairs a solution crossed.
+pub const MAX_PAIR_ROUNDS: usize = 6;
+
+/// One solve of [`solve_posture`] with the pairs the problem has.
+fn solve_posture_once(
     problem: PostureProblem,
     q0: &[f64],
     options: SqpOptions,

@@ -579,6 +579,10 @@ pub struct PostureProblem {
     /// Sphere-obstacle pair of each slot, likewise.
     obstacle_pairs: Vec<Option<(u16, u16)>>,
     candidates: Vec<(f64, (u16, u16))>,
+    /// Self-collision pairs kept as constraints at any distance ([`PostureProblem::require_pairs`]).
+    required_self: Vec<(u16, u16)>,
+    /// Sphere-obstacle pairs kept as constraints at any distance.
+    required_obstacle: Vec<(u16, u16)>,
     row_owner_eq: Vec<RowOwner>,
     row_owner_ineq: Vec<RowOwner>,
     jac_a: Vec<DVec3>,
@@ -626,6 +630,8 @@ impl PostureProblem {
             collision_pairs: Vec::new(),
             obstacle_pairs: Vec::new(),
             candidates: Vec::new(),
+            required_self: Vec::new(),
+            required_obstacle: Vec::new(),
             row_owner_eq: Vec::new(),
             row_owner_ineq: Vec::new(),
             jac_a: vec![DVec3::ZERO; n],
@@ -698,6 +704,59 @@ impl PostureProblem {
         }
     }
 
+    /// Keeps these self-collision pairs (sphere indices) and sphere-obstacle pairs (sphere,
+    /// obstacle index) as constraints at every [`PostureProblem::prepare`], whatever their
+    /// distance, ahead of the pairs near the posture (up to the limits of
+    /// [`PostureOptions`]): the pairs a solve found it must not cross. Replaces the earlier
+    /// set (allocates).
+    pub fn require_pairs(&mut self, self_pairs: &[(u16, u16)], obstacle_pairs: &[(u16, u16)]) {
+        self.required_self.clear();
+        self.required_self.extend_from_slice(self_pairs);
+        self.required_obstacle.clear();
+        self.required_obstacle.extend_from_slice(obstacle_pairs);
+    }
+
+    /// The pairs that overlap at posture `q`: self-collision pairs (with self-collision on) and
+    /// sphere-obstacle pairs whose gap is below zero, appended to `self_out` and
+    /// `obstacle_out` when not there yet. Runs forward kinematics into [`PostureProblem::data`].
+    pub fn overlapping_pairs(
+        &mut self,
+        q: &[f64],
+        self_out: &mut Vec<(u16, u16)>,
+        obstacle_out: &mut Vec<(u16, u16)>,
+    ) -> Result<(), SkeletonError> {
+        forward_kinematics(&self.model, &mut self.data, q)?;
+        let m = &*self.model;
+        let centre = |s: usize| {
+            self.data.world_from_joint[m.spheres[s].joint]
+                .transform_point3(m.spheres[s].center_in_joint)
+        };
+        if self.options.self_collision {
+            for &(a, b) in &m.collision_pairs {
+                let (a_, b_) = (a as usize, b as usize);
+                let reach = m.spheres[a_].radius_m + m.spheres[b_].radius_m;
+                if centre(a_).distance_squared(centre(b_)) < reach * reach
+                    && !self_out.contains(&(a, b))
+                {
+                    self_out.push((a, b));
+                }
+            }
+        }
+        for (oi, o) in self.obstacles.iter().enumerate().take(u16::MAX as usize) {
+            for s in 0..m.spheres.len() {
+                let c = centre(s);
+                let r = m.spheres[s].radius_m;
+                if bound_distance(o, c) < r
+                    && signed_distance(o, c).0 < r
+                    && !obstacle_out.contains(&(s as u16, oi as u16))
+                {
+                    obstacle_out.push((s as u16, oi as u16));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Chooses the collision and obstacle pairs that become constraints, from the posture
     /// `q` (the pairs closer than the margin, closest first, up to the limits), and lays out
     /// the rows. Call it before each solve (per frame in the IK session).
@@ -725,6 +784,14 @@ impl PostureProblem {
                 let gap = d2.sqrt() - m.spheres[a_].radius_m - m.spheres[b_].radius_m;
                 (gap < margin).then_some((gap, (a, b)))
             }));
+            // Required pairs come first, wherever they are.
+            for &p in &self.required_self {
+                if let Some(c) = close.iter_mut().find(|c| c.1 == p) {
+                    c.0 = f64::NEG_INFINITY;
+                } else if (p.0 as usize) < m.spheres.len() && (p.1 as usize) < m.spheres.len() {
+                    close.push((f64::NEG_INFINITY, p));
+                }
+            }
             close.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
             let k = self.options.max_self_collision;
             assign_slots(&mut self.collision_pairs, &close[..close.len().min(k)], k);
@@ -734,7 +801,8 @@ impl PostureProblem {
         if !self.obstacles.is_empty() {
             let close = &mut self.candidates;
             close.clear();
-            for (oi, o) in self.obstacles.iter().enumerate() {
+            // Obstacle indices are 16 bits: the scene formats allow far fewer.
+            for (oi, o) in self.obstacles.iter().enumerate().take(u16::MAX as usize) {
                 for s in 0..m.spheres.len() {
                     let c = centres[s];
                     let r = m.spheres[s].radius_m;
@@ -744,6 +812,14 @@ impl PostureProblem {
                             close.push((gap, (s as u16, oi as u16)));
                         }
                     }
+                }
+            }
+            for &p in &self.required_obstacle {
+                if let Some(c) = close.iter_mut().find(|c| c.1 == p) {
+                    c.0 = f64::NEG_INFINITY;
+                } else if (p.0 as usize) < m.spheres.len() && (p.1 as usize) < self.obstacles.len()
+                {
+                    close.push((f64::NEG_INFINITY, p));
                 }
             }
             close.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));

@@ -112,3 +112,57 @@ fn gradients_and_mesh_agree_with_box() {
         assert!((dm - db).abs() < 1e-12, "mesh {dm} vs box {db} at {p}");
     }
 }
+
+#[test]
+fn a_mesh_knows_inside_from_outside_next_to_its_vertices_and_edges() {
+    // The octahedron |x| + |y| + |z| <= 1: points far along a vertex's or an edge's direction
+    // have their closest point on the vertex or edge that four or two faces share.
+    let v = [
+        DVec3::X,
+        -DVec3::X,
+        DVec3::Y,
+        -DVec3::Y,
+        DVec3::Z,
+        -DVec3::Z,
+    ];
+    let t = [
+        [0, 2, 4],
+        [2, 1, 4],
+        [1, 3, 4],
+        [3, 0, 4],
+        [2, 0, 5],
+        [1, 2, 5],
+        [3, 1, 5],
+        [0, 3, 5],
+    ];
+    let mesh = optim::geometry::TriMesh::new(v.to_vec(), t.to_vec()).expect("mesh");
+    let mut seed = 7u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let mut points: Vec<DVec3> = (0..2000)
+        .map(|_| DVec3::new(next(), next(), next()) * 2.5)
+        .collect();
+    // Along the vertex and edge directions, outside and inside.
+    for d in [
+        DVec3::X,
+        DVec3::Z,
+        -DVec3::Y,
+        DVec3::new(1.0, 1.0, 0.0).normalize(),
+    ] {
+        for s in [0.3, 0.9, 1.2, 3.0] {
+            points.push(d * s);
+        }
+    }
+    for p in points {
+        let l1 = p.x.abs() + p.y.abs() + p.z.abs();
+        if (l1 - 1.0).abs() < 1e-6 {
+            continue;
+        }
+        let (d, _) = optim::geometry::mesh_signed_distance(&mesh, p);
+        assert_eq!(d < 0.0, l1 < 1.0, "{p}: signed distance {d}, |p|_1 = {l1}");
+    }
+}

@@ -351,6 +351,10 @@ pub struct ColdSolve {
     pub report: Option<SolveReport>,
     /// Where the centre of pressure lies, when the problem had the balance rows.
     pub balance: Option<BalanceState>,
+    /// Every row of the problem the solved posture violates by more than the solver's
+    /// feasibility tolerance, named, with its violation (m, or m^2 for sphere pairs): the
+    /// hard constraints an `Unreachable` posture could not meet. Empty when all are met.
+    pub violated: Vec<(String, f64)>,
 }
 
 /// The balance rows' state at a solved posture.
@@ -1373,6 +1377,7 @@ impl Session {
                         shrunk_by_m: optim::posture::BALANCE_MARGIN_M,
                     }
                 });
+                let violated = self.violated_rows(problem, &rows);
                 let summary = SolveSummary {
                     solver: SolverKind::Advanced,
                     status: SolveStatus::of(sol.report.status),
@@ -1389,6 +1394,7 @@ impl Session {
                     summary,
                     report: Some(sol.report),
                     balance,
+                    violated,
                 })
             }
             SolverKind::Standard => {
@@ -1425,9 +1431,75 @@ impl Session {
                     summary,
                     report: None,
                     balance: None,
+                    violated: Vec::new(),
                 })
             }
         }
+    }
+
+    /// The rows of `problem` (solved, its `rows` as [`Session::build_problem`] made them) that
+    /// the session's posture violates, named (see [`ColdSolve::violated`]).
+    fn violated_rows(&self, mut problem: PostureProblem, rows: &[Row]) -> Vec<(String, f64)> {
+        use optim::posture::RowOwner;
+        let tol = SqpOptions::default().feas_tol;
+        let (n, me, mi) = (problem.n(), problem.m_eq(), problem.m_ineq());
+        let (mut f, mut g) = (0.0, vec![0.0; n]);
+        let (mut ce, mut ci) = (vec![0.0; me], vec![0.0; mi]);
+        if problem
+            .evaluate(
+                &self.q,
+                false,
+                &mut f,
+                &mut g,
+                &mut ce,
+                &mut [],
+                &mut ci,
+                &mut [],
+            )
+            .is_err()
+        {
+            return Vec::new();
+        }
+        let m = &*self.model;
+        let sphere = |s: u16| {
+            m.spheres
+                .get(s as usize)
+                .and_then(|sp| m.segments.iter().find(|seg| seg.joint == sp.joint))
+                .map_or_else(
+                    || format!("sphere {s}"),
+                    |seg| format!("{} sphere {s}", seg.name),
+                )
+        };
+        let label = |o: &RowOwner| -> String {
+            match o {
+                RowOwner::Constraint(k) => rows
+                    .get(*k)
+                    .map_or_else(|| format!("constraint {k}"), |r| self.row_label(*r)),
+                RowOwner::SelfCollision(a, b) => {
+                    format!("self-collision: {} and {}", sphere(*a), sphere(*b))
+                }
+                RowOwner::Obstacle(s, o) => format!("{} in obstacle {o}", sphere(*s)),
+                RowOwner::Balance(k) => format!("balance: centre of pressure, edge {k}"),
+                RowOwner::Unused => "unused".into(),
+            }
+        };
+        let (eq, ineq) = problem.row_owners();
+        let mut out: Vec<(String, f64)> = Vec::new();
+        let mut push = |name: String, v: f64| match out.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, w)) => *w = w.max(v),
+            None => out.push((name, v)),
+        };
+        for (c, o) in ce.iter().zip(eq) {
+            if c.abs() > tol {
+                push(label(o), c.abs());
+            }
+        }
+        for (c, o) in ci.iter().zip(ineq) {
+            if -c > tol {
+                push(label(o), -c);
+            }
+        }
+        out
     }
 
     /// Targets changed -> new posture: one frame of the selected solver from the current
