@@ -547,11 +547,27 @@ fn the_seated_reach_envelope_stays_out_of_the_seat_the_desk_and_the_floor() {
             assert!(sd >= -1e-4, "vertex {p} {sd} m inside {o:?}");
         }
     }
-    // Nor does the surface between them pass through the seat or the desk: points sampled
-    // over every drawn triangle lie outside both (the floor holds by convexity).
+    // Nor does the surface between them pass through the seat or the desk, except where the
+    // hand reaches on both sides of a slab (above and below the desk top: a surface of one
+    // radius per direction then has to cross it): points sampled over every drawn triangle
+    // lie outside both, or the triangle's corners lie beyond two opposite faces of the box
+    // (the floor holds by convexity).
     let n = 8;
+    let straddles = |o: &optim::geometry::Obstacle, corners: &[glam::DVec3; 3]| match o {
+        optim::geometry::Obstacle::Box {
+            center,
+            half_extents,
+            rotation,
+        } => (0..3).any(|k| {
+            let local = |p: &glam::DVec3| (rotation.transpose() * (*p - *center))[k];
+            corners.iter().any(|p| local(p) > half_extents[k])
+                && corners.iter().any(|p| local(p) < -half_extents[k])
+        }),
+        _ => false,
+    };
     for t in &d.envelope.triangles {
-        let [a, b, c] = t.map(|i| d.vertices[i as usize].as_dvec3());
+        let corners = t.map(|i| d.vertices[i as usize].as_dvec3());
+        let [a, b, c] = corners;
         for i in 0..=n {
             for j in 0..=(n - i) {
                 let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
@@ -559,7 +575,7 @@ fn the_seated_reach_envelope_stays_out_of_the_seat_the_desk_and_the_floor() {
                 for o in &obstacles {
                     let sd = optim::geometry::signed_distance(o, p).0;
                     assert!(
-                        sd >= -1e-4,
+                        sd >= -1e-4 || straddles(o, &corners),
                         "triangle {t:?} passes {sd} m inside {o:?} at {p}"
                     );
                 }
