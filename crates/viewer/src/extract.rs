@@ -370,9 +370,9 @@ pub fn extract(world: &Session, display: &DisplayOptions, highlight: Highlight) 
 #[derive(Debug, Clone, Default)]
 pub struct Overlays {
     /// The FEM stress of a muscle solid on the body (drawn while set).
-    pub stress: Option<crate::stress_panel::StressOverlay>,
+    pub stress: Option<crate::app::stress::StressOverlay>,
     /// A reach envelope to draw (translucent), if one was computed and is shown.
-    pub reach: Option<crate::reach_panel::DrawnEnvelope>,
+    pub reach: Option<crate::app::reach::DrawnEnvelope>,
     /// The object of the last grasp (drawn, not an obstacle of the posture solver).
     pub grasp_object: Option<Obstacle>,
 }

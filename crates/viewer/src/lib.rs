@@ -15,10 +15,10 @@
 //!
 //! - [`extract`]: the pure scene extraction; [`render`]: its wgpu renderer.
 //! - [`eye_view`]: the avatar's view from its eyes with the visual acuity field.
-//! - [`grasp_panel`]: the scene's grasp study solved on the avatar's hand.
-//! - [`motion_panel`]: motion prediction on a worker thread, playback and torque plots.
-//! - [`reach_panel`]: reach envelopes on a worker thread, drawn and exported.
-//! - [`stress_panel`]: FEM force-extension curves and the stress overlay of a muscle solid.
+//! - [`app::grasp`]: the scene's grasp study solved on the avatar's hand.
+//! - [`app::motion`]: motion prediction on a worker thread, playback and torque plots.
+//! - [`app::reach`]: reach envelopes on a worker thread, drawn and exported.
+//! - [`app::stress`]: FEM force-extension curves and the stress overlay of a muscle solid.
 //! - [`overlay`]: the colour maps and legend scale of the overlays.
 //! - [`picking`]: ray picking on the skinned surface (a BVH).
 //! - [`headless`]: offscreen rendering to images (lavapipe in CI); [`app`]: the window.
@@ -27,14 +27,10 @@ pub mod app;
 pub mod error;
 pub mod extract;
 pub mod eye_view;
-pub mod grasp_panel;
 pub mod headless;
-pub mod motion_panel;
 pub mod overlay;
 pub mod picking;
-pub mod reach_panel;
 pub mod render;
-pub mod stress_panel;
 
 pub use app::{AppOptions, MannequinApp, run_app};
 pub use error::ViewerError;

@@ -13,10 +13,10 @@ use egui::{Color32, Pos2, Rect, RichText, Vec2};
 use glam::Vec3;
 use skeleton::Preset;
 
+use crate::app::motion::{MotionEvent, MotionPanel};
 use crate::error::ViewerError;
 use crate::extract::{DisplayOptions, FrameScene, HandleId, HandleView, Highlight, extract_into};
 use crate::headless::{default_camera, describe_adapter};
-use crate::motion_panel::{MotionEvent, MotionPanel};
 use crate::overlay::{heat_color, legend_top};
 use crate::render::{Blitter, SceneRenderer, supported_sample_count};
 use stage::camera::OrbitCamera;
@@ -24,6 +24,10 @@ use stage::history::History;
 use stage::scene::{Scene, SolverKind};
 use stage::session::{EffectorPreset, PoseState, Session};
 
+pub mod grasp;
+pub mod motion;
+pub mod reach;
+pub mod stress;
 mod tools;
 
 /// Environment variable: close the app after this many frames (see [`AppOptions::from_env`]).
@@ -250,14 +254,14 @@ pub struct MannequinApp {
     /// Motion prediction, playback and torque plots.
     motion: MotionPanel,
     /// Reach envelopes.
-    reach: crate::reach_panel::ReachPanel,
+    reach: crate::app::reach::ReachPanel,
     /// FEM muscle stress: force-extension curves and the stress overlay.
-    stress: crate::stress_panel::StressPanel,
+    stress: crate::app::stress::StressPanel,
     /// Stature, mass and sex while a body slider is dragged.
     body_edit: Option<(f64, f64, bool)>,
     /// The last grasp's report.
     grasp_report: Option<optim::grasp::GraspReport>,
-    /// The object the Grasp button grasps (index into `grasp_panel::graspable`).
+    /// The object the Grasp button grasps (index into `grasp::graspable`).
     grasp_choice: usize,
     /// The hand that grasps a selected obstacle.
     grasp_side: optim::grasp::Side,
@@ -318,9 +322,9 @@ impl MannequinApp {
             grasp_report: None,
             grasp_choice: 0,
             grasp_side: optim::grasp::Side::Right,
-            reach: crate::reach_panel::ReachPanel::default(),
+            reach: crate::app::reach::ReachPanel::default(),
             body_edit: None,
-            stress: crate::stress_panel::StressPanel::default(),
+            stress: crate::app::stress::StressPanel::default(),
             eye_view: false,
             eye_scene: Arc::new(FrameScene::default()),
             tools: tools::Tools::default(),
@@ -459,7 +463,7 @@ impl MannequinApp {
     }
 
     /// The reach-envelope panel (e.g. for tests: its options, its drawn envelope).
-    pub fn reach_mut(&mut self) -> &mut crate::reach_panel::ReachPanel {
+    pub fn reach_mut(&mut self) -> &mut crate::app::reach::ReachPanel {
         &mut self.reach
     }
 
@@ -1432,7 +1436,7 @@ impl MannequinApp {
     /// with the chosen hand) from the current posture (one undo step); the outcome shows in
     /// the Grasp section, an error among the messages.
     pub fn grasp(&mut self) {
-        let objects = crate::grasp_panel::graspable(&self.world);
+        let objects = crate::app::grasp::graspable(&self.world);
         let Some((_, choice)) = objects.get(self.grasp_choice).cloned() else {
             self.messages
                 .push("grasp: nothing to grasp in this scene".into());
@@ -1440,11 +1444,11 @@ impl MannequinApp {
         };
         let before = self.world.snapshot();
         let result = match (choice, self.world.grasp_study().cloned()) {
-            (Some(o), _) => crate::grasp_panel::grasp_spec(
+            (Some(o), _) => crate::app::grasp::grasp_spec(
                 &mut self.world,
-                &crate::grasp_panel::obstacle_spec(&o, self.grasp_side),
+                &crate::app::grasp::obstacle_spec(&o, self.grasp_side),
             ),
-            (None, Some(study)) => crate::grasp_panel::grasp_world(&mut self.world, &study),
+            (None, Some(study)) => crate::app::grasp::grasp_world(&mut self.world, &study),
             (None, None) => Err("grasp: nothing selected".into()),
         };
         match result {
@@ -1495,7 +1499,7 @@ impl MannequinApp {
     }
 
     fn grasp_ui(&mut self, ui: &mut egui::Ui) {
-        let objects = crate::grasp_panel::graspable(&self.world);
+        let objects = crate::app::grasp::graspable(&self.world);
         if objects.is_empty() {
             ui.label("no object in this scene");
             return;
