@@ -25,6 +25,7 @@ use stage::scene::{Scene, SolverKind};
 use stage::session::{EffectorPreset, PoseState, Session};
 
 pub mod grasp;
+pub mod jobs;
 pub mod motion;
 pub mod reach;
 pub mod stress;

@@ -10,14 +10,14 @@
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, mpsc};
 use std::time::Instant;
 
 use eframe::egui;
 use optim::motion::scene::MotionScene;
 use optim::motion::{MotionProgress, default_sqp_options, solve_motion_cancellable};
 use optim::scene::BodySpec;
+
+use super::jobs::Job;
 
 /// A solved motion, ready for playback.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,22 +89,6 @@ impl MotionClip {
     }
 }
 
-/// One message from the worker.
-#[derive(Debug)]
-enum Message {
-    Progress(MotionProgress),
-    Done(Box<Result<MotionClip, String>>),
-}
-
-/// A motion being solved on a worker thread.
-#[derive(Debug)]
-struct Job {
-    rx: mpsc::Receiver<Message>,
-    cancelled: Arc<AtomicBool>,
-    started: Instant,
-    path: PathBuf,
-}
-
 /// Solves the motion scene at `path` (blocking) with the scene's iteration and time limits:
 /// the clip, or the error as text. `progress` sees each iteration's report and stops the
 /// solve by returning `Break` (the best trajectory so far is returned, status `Cancelled`).
@@ -141,9 +125,8 @@ pub fn solve_clip(
 pub struct MotionPanel {
     /// The motion scene file.
     pub path: String,
-    job: Option<Job>,
-    /// The latest report of a running solve.
-    pub progress: Option<MotionProgress>,
+    /// The running solve, reporting each SQP iteration.
+    job: Option<Job<MotionClip, MotionProgress>>,
     /// The solved motion.
     pub clip: Option<MotionClip>,
     /// Playback time (s).
@@ -162,7 +145,6 @@ impl Default for MotionPanel {
         MotionPanel {
             path: "assets/scenes/lift-9kg.json".into(),
             job: None,
-            progress: None,
             clip: None,
             time_s: 0.0,
             playing: false,
@@ -188,7 +170,7 @@ impl MotionPanel {
     /// Iteration count the progress bar is scaled to: the running solve's limit (the scene's
     /// or the default).
     fn iteration_limit(&self) -> usize {
-        self.progress
+        self.progress()
             .map(|p| p.max_iterations)
             .unwrap_or(default_sqp_options().max_iterations)
             .max(1)
@@ -199,38 +181,30 @@ impl MotionPanel {
         self.job.is_some()
     }
 
+    /// The latest report of a running solve.
+    pub fn progress(&self) -> Option<MotionProgress> {
+        self.job.as_ref().and_then(Job::progress)
+    }
+
     /// Starts solving the motion scene at [`MotionPanel::path`] on a worker thread (a solve
     /// already running is abandoned).
     pub fn start(&mut self) {
         self.cancel();
         let path = PathBuf::from(self.path.trim());
-        let (tx, rx) = mpsc::channel();
-        let cancelled = Arc::new(AtomicBool::new(false));
-        let stop = Arc::clone(&cancelled);
-        let p = path.clone();
-        let spawned = std::thread::Builder::new()
-            .name("motion prediction".into())
-            .spawn(move || {
-                let progress_tx = tx.clone();
-                let mut progress = |r: &MotionProgress| {
-                    if stop.load(Ordering::Relaxed) {
-                        return ControlFlow::Break(());
-                    }
-                    let _ = progress_tx.send(Message::Progress(*r));
-                    ControlFlow::Continue(())
-                };
-                let result = solve_clip(&p, &mut progress);
-                let _ = tx.send(Message::Done(Box::new(result)));
-            });
+        let name = format!("the motion solver for {}", path.display());
+        let spawned = Job::spawn(&name, move |cx| {
+            let mut progress = |r: &MotionProgress| {
+                if cx.cancelled() {
+                    return ControlFlow::Break(());
+                }
+                cx.report(*r);
+                ControlFlow::Continue(())
+            };
+            solve_clip(&path, &mut progress)
+        });
         match spawned {
-            Ok(_) => {
-                self.job = Some(Job {
-                    rx,
-                    cancelled,
-                    started: Instant::now(),
-                    path,
-                });
-                self.progress = None;
+            Ok(job) => {
+                self.job = Some(job);
                 self.error = None;
             }
             Err(e) => self.error = Some(format!("cannot start the motion solver: {e}")),
@@ -239,48 +213,22 @@ impl MotionPanel {
 
     /// Stops a running solve (the worker ends at its next iteration; its result is dropped).
     pub fn cancel(&mut self) {
-        if let Some(job) = self.job.take() {
-            job.cancelled.store(true, Ordering::Relaxed);
-        }
-        self.progress = None;
+        self.job = None;
     }
 
-    /// Takes the worker's messages; advances playback. Call once per frame.
+    /// Takes a finished solve; advances playback. Call once per frame.
     pub fn poll(&mut self) -> MotionEvent {
         let mut event = MotionEvent::None;
-        if let Some(job) = &self.job {
-            let mut done = None;
-            loop {
-                match job.rx.try_recv() {
-                    Ok(Message::Progress(p)) => self.progress = Some(p),
-                    Ok(Message::Done(r)) => {
-                        done = Some(*r);
-                        break;
-                    }
-                    Err(mpsc::TryRecvError::Empty) => break,
-                    Err(mpsc::TryRecvError::Disconnected) => {
-                        done = Some(Err(format!(
-                            "the motion solver for {} stopped without a result",
-                            job.path.display()
-                        )));
-                        break;
-                    }
-                }
+        match Job::take_finished(&mut self.job) {
+            Some(Ok(clip)) => {
+                self.clip = Some(clip);
+                self.time_s = 0.0;
+                self.playing = true;
+                self.last_tick = None;
+                event = MotionEvent::Loaded;
             }
-            if let Some(r) = done {
-                self.job = None;
-                self.progress = None;
-                match r {
-                    Ok(clip) => {
-                        self.clip = Some(clip);
-                        self.time_s = 0.0;
-                        self.playing = true;
-                        self.last_tick = None;
-                        event = MotionEvent::Loaded;
-                    }
-                    Err(e) => self.error = Some(e),
-                }
-            }
+            Some(Err(e)) => self.error = Some(e),
+            None => {}
         }
         if self.playing
             && event == MotionEvent::None
@@ -329,7 +277,7 @@ impl MotionPanel {
             }
         });
         if let Some(job) = &self.job {
-            let (it, text) = match &self.progress {
+            let (it, text) = match job.progress() {
                 Some(p) => (
                     p.iteration,
                     format!(
@@ -341,7 +289,7 @@ impl MotionPanel {
                     0,
                     format!(
                         "posture prediction of the end postures · {:.1} s",
-                        job.started.elapsed().as_secs_f64()
+                        job.elapsed_s()
                     ),
                 ),
             };

@@ -13,8 +13,7 @@
 //! inside them or below the floor counts as reached.
 
 use std::path::Path;
-use std::sync::{Arc, mpsc};
-use std::time::Instant;
+use std::sync::Arc;
 
 use ergonomics::Side;
 use ergonomics::reach::{
@@ -24,6 +23,8 @@ use glam::{DVec3, Vec3};
 use optim::geometry::{Obstacle, TriMesh};
 
 use stage::Session;
+
+use super::jobs::Job;
 
 /// A computed envelope and where the app draws it.
 #[derive(Debug, Clone)]
@@ -87,7 +88,8 @@ pub fn avatar_anchor(world: &Session, stance: Stance) -> Option<DVec3> {
 pub struct ReachPanel {
     /// Options of the next computation.
     pub options: ReachOptions,
-    job: Option<(mpsc::Receiver<Result<ReachEnvelope, String>>, Instant)>,
+    /// The running computation.
+    job: Option<Job<ReachEnvelope>>,
     /// The last envelope.
     pub drawn: Option<DrawnEnvelope>,
     /// Whether the envelope is drawn.
@@ -107,7 +109,6 @@ impl ReachPanel {
     /// Starts computing the envelope of `world`'s body on a worker thread, with its obstacles
     /// and floor unless [`ReachPanel::ignore_obstacles`].
     pub fn start(&mut self, world: &Session) {
-        let (tx, rx) = mpsc::channel();
         let options = self.options.clone();
         let model = Arc::clone(&world.model);
         let (obstacles, anchor) = if self.ignore_obstacles {
@@ -118,17 +119,14 @@ impl ReachPanel {
                 avatar_anchor(world, options.stance),
             )
         };
-        let spawned = std::thread::Builder::new()
-            .name("reach envelope".into())
-            .spawn(move || {
-                let r = with_scene(model.clone(), options, obstacles, anchor)
-                    .and_then(|o| reach_envelope(model, o))
-                    .map_err(|e| format!("reach envelope: {e}"));
-                let _ = tx.send(r);
-            });
+        let spawned = Job::spawn("the reach envelope", move |_| {
+            with_scene(model.clone(), options, obstacles, anchor)
+                .and_then(|o| reach_envelope(model, o))
+                .map_err(|e| format!("reach envelope: {e}"))
+        });
         match spawned {
-            Ok(_) => {
-                self.job = Some((rx, Instant::now()));
+            Ok(job) => {
+                self.job = Some(job);
                 self.message = None;
             }
             Err(e) => self.message = Some(format!("cannot start the reach envelope: {e}")),
@@ -137,27 +135,17 @@ impl ReachPanel {
 
     /// Takes a finished envelope, drawn about `world`'s shoulder. Returns whether one arrived.
     pub fn poll(&mut self, world: &Session) -> bool {
-        let Some((rx, _)) = &self.job else {
-            return false;
-        };
-        match rx.try_recv() {
-            Ok(Ok(env)) => {
-                self.job = None;
+        match Job::take_finished(&mut self.job) {
+            Some(Ok(env)) => {
                 self.drawn = Some(DrawnEnvelope::about(env, world));
                 self.show = true;
                 true
             }
-            Ok(Err(e)) => {
-                self.job = None;
+            Some(Err(e)) => {
                 self.message = Some(e);
                 false
             }
-            Err(mpsc::TryRecvError::Empty) => false,
-            Err(mpsc::TryRecvError::Disconnected) => {
-                self.job = None;
-                self.message = Some("the reach envelope stopped without a result".into());
-                false
-            }
+            None => false,
         }
     }
 
@@ -226,12 +214,9 @@ impl ReachPanel {
                 });
         });
         ui.horizontal(|ui| {
-            if let Some((_, t0)) = &self.job {
+            if let Some(job) = &self.job {
                 ui.spinner();
-                ui.label(format!(
-                    "solving rays... {:.0} s",
-                    t0.elapsed().as_secs_f64()
-                ));
+                ui.label(format!("solving rays... {:.0} s", job.elapsed_s()));
             } else if ui
                 .button("Reach envelope")
                 .on_hover_text("Farthest reachable points along rays from the shoulder")
@@ -305,7 +290,7 @@ mod tests {
             ..ReachPanel::default()
         };
         panel.start(&w);
-        let t0 = Instant::now();
+        let t0 = std::time::Instant::now();
         while panel.running() && t0.elapsed().as_secs() < 300 {
             panel.poll(&w);
             std::thread::sleep(std::time::Duration::from_millis(20));

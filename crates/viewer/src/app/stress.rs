@@ -4,8 +4,6 @@
 //! laid along its path on the avatar (origin to insertion of the muscle set's line), solved
 //! isometrically at an activation, its surface samples drawn coloured by von Mises stress.
 
-use std::sync::mpsc;
-
 use eframe::egui;
 use glam::{DVec3, Vec3};
 use muscle::fem::force_length::{
@@ -16,6 +14,8 @@ use muscle::fem::output::sample_stress;
 use muscle::fem::{FemOptions, FemWorkspace, MuscleMaterial, SolveStatus, solve};
 
 use stage::Session;
+
+use super::jobs::Job;
 
 /// The muscle-set line each catalogue muscle's solid follows on the body (right side).
 fn path_muscle(name: &str) -> &'static str {
@@ -75,10 +75,11 @@ fn quantile(values: &mut [f64], q: f64) -> f64 {
     values[k]
 }
 
-enum Message {
-    Progress(usize, usize),
-    Curves(Result<Vec<ForceLengthPoint>, String>),
-    Overlay(Result<StressOverlay, String>),
+/// What a stress job ends with.
+#[derive(Debug)]
+enum Finished {
+    Curves(Vec<ForceLengthPoint>),
+    Overlay(StressOverlay),
 }
 
 /// Mesh of the app's solids: one span across, eight along (the CLI's default).
@@ -147,9 +148,8 @@ pub struct StressPanel {
     pub muscle: &'static str,
     /// Activation of the active curve and the overlay.
     pub activation: f64,
-    job: Option<mpsc::Receiver<Message>>,
-    /// Progress of a running sweep (done, total).
-    pub progress: Option<(usize, usize)>,
+    /// The running sweep or overlay solve; a sweep reports the stretches done (done, total).
+    job: Option<Job<Finished, (usize, usize)>>,
     /// The last force-extension curves.
     pub curves: Option<Vec<ForceLengthPoint>>,
     /// The last error.
@@ -172,7 +172,6 @@ impl Default for StressPanel {
             muscle: "biceps_long",
             activation: 1.0,
             job: None,
-            progress: None,
             curves: None,
             error: None,
         }
@@ -189,34 +188,30 @@ impl StressPanel {
         MuscleEntry::by_name(self.muscle).unwrap_or(MUSCLES[0])
     }
 
+    /// Progress of a running sweep (done, total).
+    pub fn progress(&self) -> Option<(usize, usize)> {
+        self.job.as_ref().and_then(Job::progress)
+    }
+
     /// Starts the force-extension sweep (stretch 0.8 to 1.3 in 6 steps).
     pub fn start_curves(&mut self) {
-        let (tx, rx) = mpsc::channel();
         let (entry, activation) = (self.entry(), self.activation);
-        let spawned = std::thread::Builder::new()
-            .name("force-extension".into())
-            .spawn(move || {
-                let run = || -> Result<Vec<ForceLengthPoint>, String> {
-                    let solid =
-                        build_fusiform(&entry.spec(SPANS.0, SPANS.1)).map_err(|e| e.to_string())?;
-                    let problem =
-                        MuscleProblem::new(solid, MuscleMaterial::default(), FemOptions::default())
-                            .map_err(|e| e.to_string())?;
-                    let stretches: Vec<f64> = (0..6).map(|k| 0.8 + 0.1 * k as f64).collect();
-                    force_length_curves_with_progress(
-                        &problem,
-                        &stretches,
-                        activation,
-                        &mut |done, total, _| {
-                            let _ = tx.send(Message::Progress(done, total));
-                        },
-                    )
-                    .map_err(|e| e.to_string())
-                };
-                let r = run();
-                let _ = tx.send(Message::Curves(r));
-            });
-        self.spawned(spawned.map(|_| rx));
+        let spawned = Job::spawn("the FEM solve", move |cx| {
+            let solid = build_fusiform(&entry.spec(SPANS.0, SPANS.1)).map_err(|e| e.to_string())?;
+            let problem =
+                MuscleProblem::new(solid, MuscleMaterial::default(), FemOptions::default())
+                    .map_err(|e| e.to_string())?;
+            let stretches: Vec<f64> = (0..6).map(|k| 0.8 + 0.1 * k as f64).collect();
+            force_length_curves_with_progress(
+                &problem,
+                &stretches,
+                activation,
+                &mut |done, total, _| cx.report((done, total)),
+            )
+            .map(Finished::Curves)
+            .map_err(|e| e.to_string())
+        });
+        self.spawned(spawned);
     }
 
     /// Starts the stress overlay of the muscle along its path on `world`'s body.
@@ -226,60 +221,35 @@ impl StressPanel {
             self.error = Some(format!("no {} path on this body", path_muscle(self.muscle)));
             return;
         };
-        let (tx, rx) = mpsc::channel();
-        let spawned = std::thread::Builder::new()
-            .name("muscle stress".into())
-            .spawn(move || {
-                let _ = tx.send(Message::Overlay(solve_overlay(
-                    &entry, origin, insertion, activation,
-                )));
-            });
-        self.spawned(spawned.map(|_| rx));
+        let spawned = Job::spawn("the FEM solve", move |_| {
+            solve_overlay(&entry, origin, insertion, activation).map(Finished::Overlay)
+        });
+        self.spawned(spawned);
     }
 
-    fn spawned(&mut self, r: std::io::Result<mpsc::Receiver<Message>>) {
+    fn spawned(&mut self, r: std::io::Result<Job<Finished, (usize, usize)>>) {
         match r {
-            Ok(rx) => {
-                self.job = Some(rx);
-                self.progress = None;
+            Ok(job) => {
+                self.job = Some(job);
                 self.error = None;
             }
             Err(e) => self.error = Some(format!("cannot start the FEM solve: {e}")),
         }
     }
 
-    /// Takes the worker's messages; returns a finished overlay.
+    /// Takes a finished computation; returns a finished overlay.
     pub fn poll(&mut self) -> Option<StressOverlay> {
-        let rx = self.job.as_ref()?;
-        let mut overlay = None;
-        loop {
-            match rx.try_recv() {
-                Ok(Message::Progress(d, t)) => self.progress = Some((d, t)),
-                Ok(Message::Curves(r)) => {
-                    self.job = None;
-                    match r {
-                        Ok(c) => self.curves = Some(c),
-                        Err(e) => self.error = Some(e),
-                    }
-                    break;
-                }
-                Ok(Message::Overlay(r)) => {
-                    self.job = None;
-                    match r {
-                        Ok(o) => overlay = Some(o),
-                        Err(e) => self.error = Some(e),
-                    }
-                    break;
-                }
-                Err(mpsc::TryRecvError::Empty) => break,
-                Err(mpsc::TryRecvError::Disconnected) => {
-                    self.job = None;
-                    self.error = Some("the FEM solve stopped without a result".into());
-                    break;
-                }
+        match Job::take_finished(&mut self.job)? {
+            Ok(Finished::Curves(c)) => {
+                self.curves = Some(c);
+                None
+            }
+            Ok(Finished::Overlay(o)) => Some(o),
+            Err(e) => {
+                self.error = Some(e);
+                None
             }
         }
-        overlay
     }
 
     /// The panel's widgets. Returns true when the user asks for the overlay.
@@ -313,9 +283,7 @@ impl StressPanel {
                 }
             }
         });
-        if let Some((d, t)) = self.progress
-            && self.running()
-        {
+        if let Some((d, t)) = self.progress() {
             ui.add(
                 egui::ProgressBar::new(d as f32 / t.max(1) as f32).text(format!("stretch {d}/{t}")),
             );
