@@ -15,13 +15,15 @@
 //!
 //! - [`extract`]: the pure scene extraction; [`render`]: its wgpu renderer.
 //! - [`eye_view`]: the avatar's view from its eyes with the visual acuity field.
+//! - [`app`]: the window: the shell and one module per side-panel section.
+//! - [`app::jobs`]: the one background-job type of every long task (progress, cancel).
 //! - [`app::grasp`]: the scene's grasp study solved on the avatar's hand.
 //! - [`app::motion`]: motion prediction on a worker thread, playback and torque plots.
 //! - [`app::reach`]: reach envelopes on a worker thread, drawn and exported.
 //! - [`app::stress`]: FEM force-extension curves and the stress overlay of a muscle solid.
 //! - [`overlay`]: the colour maps and legend scale of the overlays.
 //! - [`picking`]: ray picking on the skinned surface (a BVH).
-//! - [`headless`]: offscreen rendering to images (lavapipe in CI); [`app`]: the window.
+//! - [`headless`]: offscreen rendering to images (lavapipe in CI).
 
 pub mod app;
 pub mod error;

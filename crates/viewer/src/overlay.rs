@@ -6,7 +6,10 @@
 //! ([`stage::joint_groups::JointGroups`]) (a shoulder's three, an
 //! elbow's one): the magnitude of the moment the joint must hold. The colour scale runs from
 //! zero to the legend's top value: the largest joint torque of the posture unless the user
-//! fixes the top.
+//! fixes the top. [`paint_legend`] draws the colour bar of this and the other overlays in the
+//! viewport.
+
+use eframe::egui::{self, Color32, Pos2, Rect, Vec2};
 
 /// A colour map for values in [0, 1]: dark blue, cyan, green, yellow, red (sRGB).
 pub fn heat_color(t: f32) -> [u8; 4] {
@@ -45,6 +48,62 @@ pub fn legend_top(magnitudes: &[f64], fixed: Option<f64>) -> f64 {
 /// Colour of a torque magnitude on the legend from 0 to `top`.
 pub fn torque_color(magnitude_nm: f64, top_nm: f64) -> [u8; 4] {
     heat_color((magnitude_nm / top_nm.max(1e-9)) as f32)
+}
+
+/// Paints a legend: a vertical colour bar ([`heat_color`]) from 0 to `top` with its title,
+/// at the top right of the viewport `rect` (`slot` 0, 1, ... from the right).
+pub fn paint_legend(painter: &egui::Painter, rect: Rect, top: f64, title: &str, slot: usize) {
+    let bar = Rect::from_min_size(
+        rect.right_top() + Vec2::new(-46.0 - 150.0 * slot as f32, 40.0),
+        Vec2::new(16.0, 160.0),
+    );
+    let steps = 32;
+    for k in 0..steps {
+        let t0 = k as f32 / steps as f32;
+        let c = heat_color(t0 + 0.5 / steps as f32);
+        let y1 = bar.bottom() - t0 * bar.height();
+        let y0 = bar.bottom() - (k + 1) as f32 / steps as f32 * bar.height();
+        painter.rect_filled(
+            Rect::from_x_y_ranges(bar.x_range(), y0..=y1),
+            0.0,
+            Color32::from_rgb(c[0], c[1], c[2]),
+        );
+    }
+    painter.rect_stroke(
+        bar,
+        0.0,
+        egui::Stroke::new(1.0, Color32::from_gray(200)),
+        egui::StrokeKind::Outside,
+    );
+    let font = egui::FontId::proportional(12.0);
+    let text = Color32::from_gray(220);
+    let fmt = |v: f64| {
+        if top < 10.0 {
+            format!("{v:.1}")
+        } else {
+            format!("{v:.0}")
+        }
+    };
+    for (t, label) in [
+        (1.0, fmt(top)),
+        (0.5, fmt(0.5 * top)),
+        (0.0, "0".to_owned()),
+    ] {
+        painter.text(
+            Pos2::new(bar.left() - 6.0, bar.bottom() - t * bar.height()),
+            egui::Align2::RIGHT_CENTER,
+            label,
+            font.clone(),
+            text,
+        );
+    }
+    painter.text(
+        Pos2::new(bar.right(), bar.top() - 6.0),
+        egui::Align2::RIGHT_BOTTOM,
+        title,
+        font,
+        text,
+    );
 }
 
 #[cfg(test)]

@@ -254,7 +254,7 @@ fn the_ergonomics_panel_and_the_eye_view_window() {
     let before = h.render().expect("render");
     h.get_by_label("eye view window").click_accesskit();
     h.run_steps(4);
-    assert!(h.state().eye_view);
+    assert!(h.state().eye_view_open());
     h.get_by_label("Eye view");
     let after = h.render().expect("render");
     common::save_shot("ui_tools", &after, "mannequin_kittest_eye_view.png");

@@ -2,7 +2,8 @@
 //! `mannequin grasp` reads it: a joystick handle, a ball or a box in the palm frame) is
 //! grasped by the current body's hand from its current arm posture with
 //! [`optim::grasp::solve_grasp`]; the hand's posture goes onto the avatar, the object is drawn
-//! where the study puts it, and a close-up view frames the hand.
+//! where the study puts it, and a close-up view frames the hand. The side panel's Grasp an object
+//! section (`GraspPanel`) shows: the object, the hand, the last grasp's report.
 
 use optim::geometry::Obstacle;
 use optim::grasp::{
@@ -10,7 +11,10 @@ use optim::grasp::{
     Side, open_hand, solve_grasp,
 };
 
+use eframe::egui::{self, Color32, RichText};
 use stage::Session;
+
+use super::Ctx;
 
 /// The shape the app draws for a grasped object (world frame): a cylinder as a capsule of the
 /// same radius and length, the others as they are.
@@ -155,6 +159,165 @@ pub fn graspable(world: &Session) -> Vec<(String, Option<Obstacle>)> {
         }
     }
     v
+}
+
+/// The Grasp an object section: what to grasp, with which hand, and the last grasp's report.
+#[derive(Debug)]
+pub(super) struct GraspPanel {
+    /// The last grasp's report.
+    report: Option<GraspReport>,
+    /// The object the Grasp button grasps (index into [`graspable`]).
+    choice: usize,
+    /// The hand that grasps a selected obstacle.
+    side: Side,
+}
+
+impl Default for GraspPanel {
+    fn default() -> Self {
+        GraspPanel {
+            report: None,
+            choice: 0,
+            side: Side::Right,
+        }
+    }
+}
+
+impl GraspPanel {
+    /// Forgets the last grasp's report (another scene is open).
+    pub(super) fn forget_report(&mut self) {
+        self.report = None;
+    }
+
+    /// Grasps the selected object (the scene's study object, or a selected obstacle or prop
+    /// with the chosen hand) from the current posture (one undo step); the outcome shows in
+    /// the section and the object is drawn, an error is a message.
+    pub(super) fn grasp(&mut self, cx: &mut Ctx) {
+        let objects = graspable(cx.world);
+        let Some((_, choice)) = objects.get(self.choice).cloned() else {
+            cx.messages
+                .push("grasp: nothing to grasp in this scene".into());
+            return;
+        };
+        let before = cx.world.snapshot();
+        let result = match (choice, cx.world.grasp_study().cloned()) {
+            (Some(o), _) => grasp_spec(cx.world, &obstacle_spec(&o, self.side)),
+            (None, Some(study)) => grasp_world(cx.world, &study),
+            (None, None) => Err("grasp: nothing selected".into()),
+        };
+        match result {
+            Ok((report, object)) => {
+                cx.history.record(before);
+                cx.overlays.grasp_object = Some(object);
+                self.report = Some(report);
+                cx.solve.needs_solve = false;
+            }
+            Err(e) => cx.messages.push(e),
+        }
+    }
+
+    /// Frames the grasping hand (the study's, else the chosen one) in a close-up.
+    pub(super) fn hand_close_up(&mut self, cx: &mut Ctx) {
+        let side = cx
+            .world
+            .grasp_study()
+            .map(|s| s.side.prefix())
+            .unwrap_or(self.side.prefix());
+        let Some(i) = cx.world.hot_point_index(&format!("{side}_palm")) else {
+            return;
+        };
+        let palm = cx.world.hot_point_position(i).as_vec3();
+        cx.view.close_up(palm, 0.14);
+    }
+
+    /// The section (open from the start when the scene has a grasp study).
+    pub(super) fn ui(&mut self, ui: &mut egui::Ui, cx: &mut Ctx) {
+        egui::CollapsingHeader::new("Grasp an object")
+            .default_open(cx.world.grasp_study().is_some())
+            .show(ui, |ui| self.section_body(ui, cx));
+    }
+
+    fn section_body(&mut self, ui: &mut egui::Ui, cx: &mut Ctx) {
+        let objects = graspable(cx.world);
+        if objects.is_empty() {
+            ui.label("no object in this scene");
+            return;
+        }
+        self.choice = self.choice.min(objects.len() - 1);
+        egui::ComboBox::from_label("object")
+            .selected_text(objects[self.choice].0.as_str())
+            .show_ui(ui, |ui| {
+                for (k, (name, _)) in objects.iter().enumerate() {
+                    ui.selectable_value(&mut self.choice, k, name.as_str());
+                }
+            });
+        if objects[self.choice].1.is_some() {
+            egui::ComboBox::from_label("grasping hand")
+                .selected_text(match self.side {
+                    Side::Left => "left",
+                    Side::Right => "right",
+                })
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut self.side, Side::Right, "right");
+                    ui.selectable_value(&mut self.side, Side::Left, "left");
+                });
+            ui.label(
+                RichText::new("drag the hand to the object first; the wrist and fingers close")
+                    .small()
+                    .weak(),
+            );
+        }
+        ui.horizontal(|ui| {
+            if ui
+                .button("Grasp")
+                .on_hover_text("Grasp the scene's study object with this body's hand")
+                .clicked()
+            {
+                self.grasp(cx);
+            }
+            if ui.button("Hand close-up").clicked() {
+                self.hand_close_up(cx);
+            }
+        });
+        let Some(r) = &self.report else {
+            return;
+        };
+        ui.label(format!(
+            "{:?} · {} it · {:.1} ms · discomfort {:.3}",
+            r.status,
+            r.iterations,
+            r.solve_secs * 1e3,
+            r.discomfort
+        ));
+        egui::Grid::new("grasp digits")
+            .num_columns(3)
+            .show(ui, |ui| {
+                for d in &r.digits {
+                    ui.label(&d.digit);
+                    ui.label(if d.contact {
+                        format!("gap {:.2} mm", d.gap_m * 1e3)
+                    } else {
+                        "no contact asked".to_owned()
+                    });
+                    let text = if d.reached { "reached" } else { "unreachable" };
+                    let color = if d.reached {
+                        Color32::from_rgb(120, 210, 120)
+                    } else {
+                        Color32::from_rgb(255, 120, 100)
+                    };
+                    ui.colored_label(color, text);
+                    ui.end_row();
+                }
+            });
+        ui.label(
+            RichText::new(format!(
+                "palm gap {:.1} mm · smallest finger clearance {:.1} mm",
+                r.palm_gap_m * 1e3,
+                r.min_clearance_m * 1e3
+            ))
+            .small()
+            .weak(),
+        );
+    }
 }
 
 #[cfg(test)]

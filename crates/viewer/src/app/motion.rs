@@ -17,6 +17,7 @@ use optim::motion::scene::MotionScene;
 use optim::motion::{MotionProgress, default_sqp_options, solve_motion_cancellable};
 use optim::scene::BodySpec;
 
+use super::Ctx;
 use super::jobs::Job;
 
 /// A solved motion, ready for playback.
@@ -311,10 +312,70 @@ impl MotionPanel {
         }
     }
 
+    /// Per frame: a finished solve is loaded (the body changes to the motion's), playback
+    /// advances and shows its frame.
+    pub(super) fn update(&mut self, cx: &mut Ctx) {
+        let event = self.poll();
+        self.apply(event, cx);
+    }
+
+    /// Shows what `event` asks for on the session.
+    fn apply(&mut self, event: MotionEvent, cx: &mut Ctx) {
+        let Some(clip) = &self.clip else {
+            return;
+        };
+        match event {
+            MotionEvent::None => {}
+            MotionEvent::Loaded => {
+                if clip.body != cx.world.body {
+                    let body = clip.body.clone();
+                    if let Err(e) = cx.world.set_body(body) {
+                        cx.report(e);
+                        return;
+                    }
+                    cx.history.clear();
+                }
+                self.show_time(cx);
+            }
+            MotionEvent::Show => self.show_time(cx),
+        }
+    }
+
+    /// Shows the clip at [`MotionPanel::time_s`] on the session (the drag and the solver
+    /// stop).
+    pub(super) fn show_time(&mut self, cx: &mut Ctx) {
+        let Some(clip) = &self.clip else {
+            return;
+        };
+        let n = clip.nv();
+        let (mut q, mut tau) = (vec![0.0; n], vec![0.0; n]);
+        clip.sample(self.time_s, &mut q, &mut tau);
+        let names = clip.dof_names.clone();
+        if let Err(e) = cx.world.show_motion_frame(&names, &q, &tau) {
+            cx.report(e);
+        }
+        cx.view.drag = None;
+        cx.solve.needs_solve = false;
+    }
+
+    /// The Motion section of the side panel (closed at first): [`MotionPanel::controls_ui`].
+    pub(super) fn section_ui(&mut self, ui: &mut egui::Ui) {
+        egui::CollapsingHeader::new("Motion")
+            .default_open(false)
+            .show(ui, |ui| self.controls_ui(ui));
+    }
+
+    /// The timeline panel below the viewport (with a clip): status, play/pause, the time
+    /// slider and the torque profiles; a moved timeline shows its frame.
+    pub(super) fn timeline_ui(&mut self, ui: &mut egui::Ui, cx: &mut Ctx) {
+        let event = self.timeline_widgets(ui);
+        self.apply(event, cx);
+    }
+
     /// The timeline panel's widgets (with a clip): status, play/pause, the time slider and the
     /// torque profiles with a cursor at the current time. Returns [`MotionEvent::Show`] when
     /// the user moved the timeline.
-    pub fn timeline_ui(&mut self, ui: &mut egui::Ui) -> MotionEvent {
+    fn timeline_widgets(&mut self, ui: &mut egui::Ui) -> MotionEvent {
         let mut event = MotionEvent::None;
         let Some(clip) = &self.clip else {
             return event;

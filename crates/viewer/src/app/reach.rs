@@ -12,7 +12,7 @@
 //! avatar's heading is not turned with them). The body stays out of them and no target
 //! inside them or below the floor counts as reached.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use ergonomics::Side;
@@ -24,6 +24,7 @@ use optim::geometry::{Obstacle, TriMesh};
 
 use stage::Session;
 
+use super::Ctx;
 use super::jobs::Job;
 
 /// A computed envelope and where the app draws it.
@@ -146,6 +147,41 @@ impl ReachPanel {
                 false
             }
             None => false,
+        }
+    }
+
+    /// Per frame: a finished envelope is drawn ([`crate::extract::Overlays::reach`]).
+    pub(super) fn update(&mut self, cx: &mut Ctx) {
+        if self.poll(cx.world) {
+            cx.overlays.reach = self.drawn.clone();
+        }
+    }
+
+    /// The panel in the Ergonomics section: [`ReachPanel::ui`], its exports written beside
+    /// `scene_path` (`.reach.glb`, `.reach.obj`), the envelope drawn while shown.
+    pub(super) fn section_ui(&mut self, ui: &mut egui::Ui, cx: &mut Ctx, scene_path: &str) {
+        if let Some(gltf) = self.ui(ui, cx.world) {
+            let base = PathBuf::from(scene_path);
+            let (path, r) = if gltf {
+                let p = base.with_extension("reach.glb");
+                let r = self.export_gltf(cx.world, &p);
+                (p, r)
+            } else {
+                let p = base.with_extension("reach.obj");
+                let r = self.export_obj(&p);
+                (p, r)
+            };
+            match r {
+                Ok(()) => cx.messages.notice(format!("exported {}", path.display())),
+                Err(e) => cx.messages.push(format!("export failed: {e}")),
+            }
+        }
+        let shown = self.show && self.drawn.is_some();
+        if shown != cx.overlays.reach.is_some() {
+            cx.overlays.reach = if shown { self.drawn.clone() } else { None };
+        }
+        if self.running() {
+            ui.ctx().request_repaint();
         }
     }
 

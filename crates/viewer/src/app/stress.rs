@@ -15,6 +15,7 @@ use muscle::fem::{FemOptions, FemWorkspace, MuscleMaterial, SolveStatus, solve};
 
 use stage::Session;
 
+use super::Ctx;
 use super::jobs::Job;
 
 /// The muscle-set line each catalogue muscle's solid follows on the body (right side).
@@ -330,6 +331,62 @@ impl StressPanel {
                 .weak(),
         );
         want_overlay
+    }
+}
+
+impl StressPanel {
+    /// Per frame: a finished overlay is drawn ([`crate::extract::Overlays::stress`]); frames
+    /// go on while a computation runs.
+    pub(super) fn update(&mut self, ctx: &egui::Context, cx: &mut Ctx) {
+        if let Some(o) = self.poll() {
+            cx.overlays.stress = Some(o);
+        }
+        if self.running() {
+            ctx.request_repaint();
+        }
+    }
+
+    /// The Muscle stress (FEM) section: [`StressPanel::ui`], then the overlay's close-up and
+    /// hide buttons while it is drawn.
+    pub(super) fn section_ui(&mut self, ui: &mut egui::Ui, cx: &mut Ctx) {
+        egui::CollapsingHeader::new("Muscle stress (FEM)")
+            .default_open(false)
+            .show(ui, |ui| {
+                if self.ui(ui, cx.overlays.stress.as_ref()) {
+                    self.start_overlay(cx.world);
+                }
+                if cx.overlays.stress.is_some() {
+                    ui.horizontal(|ui| {
+                        if ui.button("Close-up").clicked() {
+                            close_up(cx);
+                        }
+                        if ui.button("Hide stress").clicked() {
+                            cx.overlays.stress = None;
+                        }
+                    });
+                }
+            });
+    }
+}
+
+/// Frames the muscle solid of the stress overlay, if any.
+pub(super) fn close_up(cx: &mut Ctx) {
+    if let Some(o) = &cx.overlays.stress {
+        let c = o.center();
+        cx.view.close_up(c, 0.16);
+    }
+}
+
+/// The von Mises legend of the stress overlay, while drawn, in the viewport's legend `slot`.
+pub(super) fn paint_legend(
+    painter: &egui::Painter,
+    rect: egui::Rect,
+    overlays: &crate::extract::Overlays,
+    slot: usize,
+) {
+    if let Some(o) = &overlays.stress {
+        let top = o.p95_von_mises_pa / 1e3;
+        crate::overlay::paint_legend(painter, rect, top, "von Mises (kPa)", slot);
     }
 }
 
