@@ -197,10 +197,11 @@ fn motion_prediction_runs_in_the_background_and_plays_back() {
     }
     let m = h.state_mut().motion_mut();
     assert!(m.error.is_none(), "{:?}", m.error);
-    let clip = m.clip.clone().expect("a motion");
+    let motion = m.motion.clone().expect("a motion");
+    let clip = &motion.clip;
     assert!(frames > 3, "only {frames} frames while solving");
-    assert_eq!(clip.nv(), 21);
-    assert_eq!(clip.status, "Converged");
+    assert_eq!(clip.dof_names.len(), 21);
+    assert_eq!(motion.status, "Converged");
     // Playback: the start and the end of the clip put the right palm where the motion has it.
     let palm = |h: &mut Harness<'static, MannequinApp>| {
         let i = h.state().world().hot_point_index("r_palm").expect("palm");
@@ -226,11 +227,13 @@ fn motion_prediction_runs_in_the_background_and_plays_back() {
     common::save_shot("ui_tools", &img, "mannequin_kittest_motion.png");
     // The shown posture is the clip's last row on its DOF.
     let w = h.state().world();
-    let n = clip.nv();
     let last = clip.times_s.len() - 1;
     for (k, name) in clip.dof_names.iter().enumerate() {
         let i = w.model.dof_index(name).expect("dof");
-        assert!((w.q[i] - clip.q[last * n + k]).abs() < 1e-12, "{name}");
+        assert!(
+            (w.q[i] - clip.frames[last][clip.dofs[k]]).abs() < 1e-12,
+            "{name}"
+        );
     }
 }
 

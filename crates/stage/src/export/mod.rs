@@ -70,19 +70,33 @@ pub enum ExportError {
     Encode(String),
 }
 
-/// A motion to export: postures of the full model at increasing times.
+/// A motion on the full body: postures of the model at increasing times, for export (a glTF
+/// animation, BVH frames) and for playback (a posture at any time, by linear interpolation
+/// between frames). A motion solved on a reduced model (the motion problem's, e.g. the
+/// 21-DOF upper body) keeps the DOF it drives by name and, when known, their joint torques
+/// per frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MotionClip {
     /// Frame times (s), strictly increasing, starting at 0.
     pub times_s: Vec<f64>,
     /// One posture per frame (each of length [`Model::nv`] of the exported model).
     pub frames: Vec<Vec<f64>>,
+    /// The DOF the motion drives, by name, in the order of its source (the columns of
+    /// [`MotionClip::torques_nm`]); every other DOF of `frames` keeps the base posture's
+    /// value.
+    pub dof_names: Vec<String>,
+    /// The index of each of [`MotionClip::dof_names`] in the model (into every frame).
+    pub dofs: Vec<usize>,
+    /// Joint torques of the driven DOF per frame (N m; N for a prismatic DOF), row-major:
+    /// `times x dof_names`. Empty when the motion carries none.
+    pub torques_nm: Vec<f64>,
 }
 
 impl MotionClip {
     /// A clip of the full `model` from frames over a subset of its DOF (the motion problem's
     /// reduced model, e.g. the 21-DOF upper body): `values` holds one row of
     /// `dof_names.len()` values per time, and every other DOF keeps its value in `base`.
+    /// The clip has no torques ([`MotionClip::with_torques`] adds them).
     ///
     /// Errors: a DOF the model does not have, rows of the wrong length, times that do not
     /// increase, non-finite values.
@@ -128,9 +142,29 @@ impl MotionClip {
         let clip = MotionClip {
             times_s: times_s.to_vec(),
             frames,
+            dof_names: dof_names.to_vec(),
+            dofs: index,
+            torques_nm: Vec::new(),
         };
         clip.check(model)?;
         Ok(clip)
+    }
+
+    /// The clip with the driven DOF's torques per frame (N m, row-major `times x
+    /// dof_names`, as [`MotionClip::torques_nm`]).
+    ///
+    /// Errors: not one row of [`MotionClip::dof_names`] values per frame.
+    pub fn with_torques(mut self, torques_nm: Vec<f64>) -> Result<MotionClip, ExportError> {
+        if torques_nm.len() != self.times_s.len() * self.dof_names.len() {
+            return Err(ExportError::Invalid(format!(
+                "{} torques for {} frames of {} DOF",
+                torques_nm.len(),
+                self.times_s.len(),
+                self.dof_names.len()
+            )));
+        }
+        self.torques_nm = torques_nm;
+        Ok(self)
     }
 
     /// Checks lengths, finiteness and increasing times.
@@ -152,6 +186,18 @@ impl MotionClip {
         for q in &self.frames {
             check_posture(model, q)?;
         }
+        if self.dofs.len() != self.dof_names.len() || self.dofs.iter().any(|&i| i >= model.nv()) {
+            return Err(ExportError::Invalid(
+                "the driven DOF do not match their names or the model".into(),
+            ));
+        }
+        if !self.torques_nm.is_empty()
+            && self.torques_nm.len() != self.times_s.len() * self.dof_names.len()
+        {
+            return Err(ExportError::Invalid(
+                "the torques are not one row per frame of the driven DOF".into(),
+            ));
+        }
         Ok(())
     }
 
@@ -160,6 +206,81 @@ impl MotionClip {
         match self.times_s.as_slice() {
             [a, b, ..] => b - a,
             _ => 1.0 / 30.0,
+        }
+    }
+
+    /// Duration (s): the last frame's time.
+    pub fn duration_s(&self) -> f64 {
+        self.times_s.last().copied().unwrap_or(0.0)
+    }
+
+    /// The frames before and after time `t` (clamped to the clip; a non-finite `t` is the
+    /// start) and the weight of the later one, for linear interpolation; `None` for a clip
+    /// without frames.
+    pub fn frames_about(&self, t: f64) -> Option<(usize, usize, f64)> {
+        let k_max = self.times_s.len().checked_sub(1)?;
+        let t = if t.is_finite() {
+            t.clamp(0.0, self.duration_s())
+        } else {
+            0.0
+        };
+        let k = self
+            .times_s
+            .partition_point(|&x| x <= t)
+            .saturating_sub(1)
+            .min(k_max.saturating_sub(1));
+        let k1 = (k + 1).min(k_max);
+        let (t0, t1) = (self.times_s[k], self.times_s[k1]);
+        let f = if t1 > t0 {
+            ((t - t0) / (t1 - t0)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        Some((k, k1, f))
+    }
+
+    /// The posture at time `t` ([`MotionClip::frames_about`]: linear between frames, clamped
+    /// to the clip) into `q` (a frame's length); `q` is left as it is when it is shorter or
+    /// the clip has no frames. No allocation.
+    pub fn sample(&self, t: f64, q: &mut [f64]) {
+        let Some((k0, k1, f)) = self.frames_about(t) else {
+            return;
+        };
+        let (a, b) = (&self.frames[k0], &self.frames[k1]);
+        if q.len() < a.len() || a.len() != b.len() {
+            return;
+        }
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            q[i] = x * (1.0 - f) + y * f;
+        }
+    }
+
+    /// The driven DOF's values and torques at time `t` ([`MotionClip::frames_about`]:
+    /// linear between frames, clamped to the clip), in the order of
+    /// [`MotionClip::dof_names`], into `q` and `tau_nm` (zeros where the clip carries no
+    /// torques); both are left as they are when shorter than the driven DOF or the clip has
+    /// no frames. No allocation.
+    pub fn sample_driven(&self, t: f64, q: &mut [f64], tau_nm: &mut [f64]) {
+        let n = self.dof_names.len();
+        if n == 0 || q.len() < n || tau_nm.len() < n {
+            return;
+        }
+        let Some((k0, k1, f)) = self.frames_about(t) else {
+            return;
+        };
+        let (a, b) = (&self.frames[k0], &self.frames[k1]);
+        for (c, &i) in self.dofs.iter().enumerate() {
+            let (Some(x), Some(y)) = (a.get(i), b.get(i)) else {
+                return;
+            };
+            q[c] = x * (1.0 - f) + y * f;
+            tau_nm[c] = match (
+                self.torques_nm.get(k0 * n + c),
+                self.torques_nm.get(k1 * n + c),
+            ) {
+                (Some(x), Some(y)) => x * (1.0 - f) + y * f,
+                _ => 0.0,
+            };
         }
     }
 }
@@ -346,4 +467,73 @@ pub fn import_into_session(
     world.update_kinematics()?;
     world.pin_targets_here();
     Ok(imported)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A clip over two DOF `a` and `b` (the whole posture), with torques.
+    fn clip() -> MotionClip {
+        MotionClip {
+            times_s: vec![0.0, 0.5, 1.0],
+            frames: vec![vec![0.0, 1.0], vec![1.0, 3.0], vec![2.0, 5.0]],
+            dof_names: vec!["a".into(), "b".into()],
+            dofs: vec![0, 1],
+            torques_nm: vec![10.0, 0.0, 20.0, 0.0, 40.0, -10.0],
+        }
+    }
+
+    #[test]
+    fn sampling_interpolates_between_grid_times_and_clamps() {
+        let c = clip();
+        let (mut q, mut tau) = ([0.0; 2], [0.0; 2]);
+        c.sample_driven(0.25, &mut q, &mut tau);
+        assert_eq!(q, [0.5, 2.0]);
+        assert_eq!(tau, [15.0, 0.0]);
+        c.sample_driven(1.0, &mut q, &mut tau);
+        assert_eq!(q, [2.0, 5.0]);
+        c.sample_driven(7.0, &mut q, &mut tau);
+        assert_eq!(q, [2.0, 5.0]);
+        c.sample_driven(f64::NAN, &mut q, &mut tau);
+        assert_eq!(q, [0.0, 1.0]);
+        c.sample_driven(0.75, &mut q, &mut tau);
+        assert_eq!(tau, [30.0, -5.0]);
+        // The whole posture interpolates the same way.
+        let mut full = [0.0; 2];
+        c.sample(0.25, &mut full);
+        assert_eq!(full, [0.5, 2.0]);
+    }
+
+    #[test]
+    fn a_named_motion_keeps_its_dof_and_torques_on_the_full_body() {
+        let model = skeleton::sample_models::human_p50m();
+        let names = vec![
+            "r_elbow_flexion".to_owned(),
+            "r_shoulder_flexion".to_owned(),
+        ];
+        let base = model.zero_posture();
+        let clip =
+            MotionClip::from_named(&model, &base, &names, &[0.0, 1.0], &[0.0, 0.25, 1.0, 0.75])
+                .expect("clip");
+        assert!(clip.torques_nm.is_empty());
+        let clip = clip
+            .with_torques(vec![1.0, 2.0, 3.0, 4.0])
+            .expect("torques");
+        assert_eq!(clip.dof_names, names);
+        let (mut q, mut tau) = ([0.0; 2], [0.0; 2]);
+        clip.sample_driven(0.5, &mut q, &mut tau);
+        assert_eq!((q, tau), ([0.5, 0.5], [2.0, 3.0]));
+        let mut full = vec![0.0; model.nv()];
+        clip.sample(0.5, &mut full);
+        let elbow = model.dof_index("r_elbow_flexion").expect("elbow");
+        assert_eq!(full[elbow], 0.5);
+        assert_eq!(full.iter().filter(|v| **v != 0.0).count(), 2);
+        assert!(
+            MotionClip::from_named(&model, &base, &names, &[0.0], &[0.0, 0.0])
+                .expect("one frame")
+                .with_torques(vec![1.0])
+                .is_err()
+        );
+    }
 }

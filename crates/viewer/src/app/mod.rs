@@ -775,7 +775,7 @@ impl MannequinApp {
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
             });
-        if self.panels.motion.clip.is_some() {
+        if self.panels.motion.clip().is_some() {
             egui::Panel::bottom("mannequin timeline")
                 .resizable(true)
                 .default_size(230.0)

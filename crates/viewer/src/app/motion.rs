@@ -16,25 +16,21 @@ use eframe::egui;
 use optim::motion::scene::MotionScene;
 use optim::motion::{MotionProgress, default_sqp_options, solve_motion_cancellable};
 use optim::scene::BodySpec;
+use stage::export::MotionClip;
 
 use super::Ctx;
 use super::jobs::Job;
 
-/// A solved motion, ready for playback.
+/// A motion predicted in the app: the clip on the full body (the motion model's DOF by name,
+/// every other DOF at zero, their torques per frame) with the solve's report.
 #[derive(Debug, Clone, PartialEq)]
-pub struct MotionClip {
+pub struct PredictedMotion {
     /// The scene file it came from.
     pub source: PathBuf,
     /// The body of the motion scene.
     pub body: BodySpec,
-    /// DOF names of the motion model (columns of `q` and `torques_nm`).
-    pub dof_names: Vec<String>,
-    /// Grid times (s).
-    pub times_s: Vec<f64>,
-    /// Joint angles per grid time (row-major, `times x dof`).
-    pub q: Vec<f64>,
-    /// Joint torques per grid time (N m, row-major).
-    pub torques_nm: Vec<f64>,
+    /// The motion on the full body of `body`, with the motion model's DOF and torques.
+    pub clip: MotionClip,
     /// Solver status (`Converged`, `MaxIterations`, ...).
     pub status: String,
     /// SQP iterations.
@@ -47,56 +43,14 @@ pub struct MotionClip {
     pub secs: f64,
 }
 
-impl MotionClip {
-    /// Number of DOF of the motion model.
-    pub fn nv(&self) -> usize {
-        self.dof_names.len()
-    }
-
-    /// Duration (s).
-    pub fn duration_s(&self) -> f64 {
-        self.times_s.last().copied().unwrap_or(0.0)
-    }
-
-    /// Joint angles and torques at time `t` (clamped to the clip), linearly interpolated
-    /// between grid times, into `q` and `tau` (length [`MotionClip::nv`]).
-    pub fn sample(&self, t: f64, q: &mut [f64], tau: &mut [f64]) {
-        let n = self.nv();
-        let k_max = self.times_s.len().saturating_sub(1);
-        if n == 0 || q.len() < n || tau.len() < n || self.times_s.is_empty() {
-            return;
-        }
-        let t = if t.is_finite() {
-            t.clamp(0.0, self.duration_s())
-        } else {
-            0.0
-        };
-        let k = self
-            .times_s
-            .partition_point(|&x| x <= t)
-            .saturating_sub(1)
-            .min(k_max.saturating_sub(1));
-        let (t0, t1) = (self.times_s[k], self.times_s[(k + 1).min(k_max)]);
-        let f = if t1 > t0 {
-            ((t - t0) / (t1 - t0)).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let k1 = (k + 1).min(k_max);
-        for i in 0..n {
-            q[i] = self.q[k * n + i] * (1.0 - f) + self.q[k1 * n + i] * f;
-            tau[i] = self.torques_nm[k * n + i] * (1.0 - f) + self.torques_nm[k1 * n + i] * f;
-        }
-    }
-}
-
 /// Solves the motion scene at `path` (blocking) with the scene's iteration and time limits:
-/// the clip, or the error as text. `progress` sees each iteration's report and stops the
-/// solve by returning `Break` (the best trajectory so far is returned, status `Cancelled`).
+/// the motion on the full body of the scene's anthropometry, or the error as text.
+/// `progress` sees each iteration's report and stops the solve by returning `Break` (the
+/// best trajectory so far is returned, status `Cancelled`).
 pub fn solve_clip(
     path: &Path,
     progress: &mut dyn FnMut(&MotionProgress) -> ControlFlow<()>,
-) -> Result<MotionClip, String> {
+) -> Result<PredictedMotion, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read motion scene {}: {e}", path.display()))?;
     let scene = MotionScene::from_json(&text).map_err(|e| format!("in {}: {e}", path.display()))?;
@@ -106,13 +60,26 @@ pub fn solve_clip(
     let sol = solve_motion_cancellable(&mut compiled.problem, compiled.options, progress)
         .map_err(|e| format!("motion of {}: {e}", path.display()))?;
     let tr = sol.trajectory;
-    Ok(MotionClip {
+    // The full body the motion model reduces: every DOF it locks stays at zero.
+    let model = scene
+        .anthropometry
+        .anthropometry()
+        .map_err(|e| e.to_string())
+        .and_then(|a| skeleton::body::build_body(&a).map_err(|e| e.to_string()))
+        .map_err(|e| format!("in {}: {e}", path.display()))?;
+    let clip = MotionClip::from_named(
+        &model,
+        &model.zero_posture(),
+        &tr.dof_names,
+        &tr.times_s,
+        &tr.q,
+    )
+    .and_then(|c| c.with_torques(tr.torques_nm))
+    .map_err(|e| format!("motion of {}: {e}", path.display()))?;
+    Ok(PredictedMotion {
         source: path.to_path_buf(),
         body: scene.anthropometry.clone(),
-        dof_names: tr.dof_names,
-        times_s: tr.times_s,
-        q: tr.q,
-        torques_nm: tr.torques_nm,
+        clip,
         status: format!("{:?}", sol.report.status),
         iterations: sol.report.iterations,
         energy_j: tr.energy.total_j,
@@ -127,9 +94,9 @@ pub struct MotionPanel {
     /// The motion scene file.
     pub path: String,
     /// The running solve, reporting each SQP iteration.
-    job: Option<Job<MotionClip, MotionProgress>>,
+    job: Option<Job<PredictedMotion, MotionProgress>>,
     /// The solved motion.
-    pub clip: Option<MotionClip>,
+    pub motion: Option<PredictedMotion>,
     /// Playback time (s).
     pub time_s: f64,
     /// Whether playback runs.
@@ -139,6 +106,10 @@ pub struct MotionPanel {
     /// The last error (bad file, failed solve).
     pub error: Option<String>,
     last_tick: Option<Instant>,
+    /// The shown frame's driven DOF values and torques (playback allocates nothing per
+    /// frame).
+    frame_q: Vec<f64>,
+    frame_tau: Vec<f64>,
 }
 
 impl Default for MotionPanel {
@@ -146,12 +117,14 @@ impl Default for MotionPanel {
         MotionPanel {
             path: "assets/scenes/lift-9kg.json".into(),
             job: None,
-            clip: None,
+            motion: None,
             time_s: 0.0,
             playing: false,
             plot_group: 0,
             error: None,
             last_tick: None,
+            frame_q: Vec::new(),
+            frame_tau: Vec::new(),
         }
     }
 }
@@ -175,6 +148,11 @@ impl MotionPanel {
             .map(|p| p.max_iterations)
             .unwrap_or(default_sqp_options().max_iterations)
             .max(1)
+    }
+
+    /// The solved motion's clip, if any.
+    pub fn clip(&self) -> Option<&MotionClip> {
+        self.motion.as_ref().map(|m| &m.clip)
     }
 
     /// Whether a solve runs.
@@ -221,8 +199,8 @@ impl MotionPanel {
     pub fn poll(&mut self) -> MotionEvent {
         let mut event = MotionEvent::None;
         match Job::take_finished(&mut self.job) {
-            Some(Ok(clip)) => {
-                self.clip = Some(clip);
+            Some(Ok(motion)) => {
+                self.motion = Some(motion);
                 self.time_s = 0.0;
                 self.playing = true;
                 self.last_tick = None;
@@ -233,7 +211,7 @@ impl MotionPanel {
         }
         if self.playing
             && event == MotionEvent::None
-            && let Some(clip) = &self.clip
+            && let Some(PredictedMotion { clip, .. }) = &self.motion
         {
             let now = Instant::now();
             let dt = self
@@ -303,7 +281,7 @@ impl MotionPanel {
         if let Some(e) = &self.error {
             ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
         }
-        if self.clip.is_some() {
+        if self.motion.is_some() {
             ui.label(
                 egui::RichText::new("the timeline and torque plot are below the viewport")
                     .small()
@@ -321,14 +299,14 @@ impl MotionPanel {
 
     /// Shows what `event` asks for on the session.
     fn apply(&mut self, event: MotionEvent, cx: &mut Ctx) {
-        let Some(clip) = &self.clip else {
+        let Some(motion) = &self.motion else {
             return;
         };
         match event {
             MotionEvent::None => {}
             MotionEvent::Loaded => {
-                if clip.body != cx.world.body {
-                    let body = clip.body.clone();
+                if motion.body != cx.world.body {
+                    let body = motion.body.clone();
                     if let Err(e) = cx.world.set_body(body) {
                         cx.report(e);
                         return;
@@ -344,14 +322,18 @@ impl MotionPanel {
     /// Shows the clip at [`MotionPanel::time_s`] on the session (the drag and the solver
     /// stop).
     pub(super) fn show_time(&mut self, cx: &mut Ctx) {
-        let Some(clip) = &self.clip else {
+        let Some(PredictedMotion { clip, .. }) = &self.motion else {
             return;
         };
-        let n = clip.nv();
-        let (mut q, mut tau) = (vec![0.0; n], vec![0.0; n]);
-        clip.sample(self.time_s, &mut q, &mut tau);
-        let names = clip.dof_names.clone();
-        if let Err(e) = cx.world.show_motion_frame(&names, &q, &tau) {
+        let n = clip.dof_names.len();
+        // Sized once per clip: no allocation on later frames.
+        self.frame_q.resize(n, 0.0);
+        self.frame_tau.resize(n, 0.0);
+        clip.sample_driven(self.time_s, &mut self.frame_q, &mut self.frame_tau);
+        if let Err(e) = cx
+            .world
+            .show_motion_frame(&clip.dof_names, &self.frame_q, &self.frame_tau)
+        {
             cx.report(e);
         }
         cx.view.drag = None;
@@ -377,9 +359,10 @@ impl MotionPanel {
     /// the user moved the timeline.
     fn timeline_widgets(&mut self, ui: &mut egui::Ui) -> MotionEvent {
         let mut event = MotionEvent::None;
-        let Some(clip) = &self.clip else {
+        let Some(motion) = &self.motion else {
             return event;
         };
+        let clip = &motion.clip;
         let duration = clip.duration_s();
         ui.horizontal(|ui| {
             let label = if self.playing { "Pause" } else { "Play" };
@@ -409,17 +392,17 @@ impl MotionPanel {
             ui.label(
                 egui::RichText::new(format!(
                     "{} · {} it · {:.0} J · {:.2} s solve · {} DOF · {}",
-                    clip.status,
-                    clip.iterations,
-                    clip.energy_j,
-                    clip.secs,
-                    clip.nv(),
-                    clip.source.display()
+                    motion.status,
+                    motion.iterations,
+                    motion.energy_j,
+                    motion.secs,
+                    clip.dof_names.len(),
+                    motion.source.display()
                 ))
                 .small(),
             );
         });
-        let n = clip.nv();
+        let n = clip.dof_names.len();
         let (lo, hi) = (7 * self.plot_group, (7 * self.plot_group + 7).min(n));
         egui_plot::Plot::new("motion torques")
             .height(ui.available_height().clamp(80.0, 220.0))
@@ -433,7 +416,7 @@ impl MotionPanel {
                         .times_s
                         .iter()
                         .enumerate()
-                        .map(|(k, &t)| [t, clip.torques_nm[k * n + i]])
+                        .filter_map(|(k, &t)| Some([t, *clip.torques_nm.get(k * n + i)?]))
                         .collect();
                     plot.line(egui_plot::Line::new(
                         format!("{} {}", i + 1, clip.dof_names[i]),
@@ -458,39 +441,6 @@ fn group_label(g: usize) -> &'static str {
 mod tests {
     use super::*;
 
-    fn clip() -> MotionClip {
-        MotionClip {
-            source: PathBuf::new(),
-            body: BodySpec::default(),
-            dof_names: vec!["a".into(), "b".into()],
-            times_s: vec![0.0, 0.5, 1.0],
-            q: vec![0.0, 1.0, 1.0, 3.0, 2.0, 5.0],
-            torques_nm: vec![10.0, 0.0, 20.0, 0.0, 40.0, -10.0],
-            status: "Converged".into(),
-            iterations: 3,
-            energy_j: 1.0,
-            max_violation: 0.0,
-            secs: 0.1,
-        }
-    }
-
-    #[test]
-    fn sampling_interpolates_between_grid_times_and_clamps() {
-        let c = clip();
-        let (mut q, mut tau) = ([0.0; 2], [0.0; 2]);
-        c.sample(0.25, &mut q, &mut tau);
-        assert_eq!(q, [0.5, 2.0]);
-        assert_eq!(tau, [15.0, 0.0]);
-        c.sample(1.0, &mut q, &mut tau);
-        assert_eq!(q, [2.0, 5.0]);
-        c.sample(7.0, &mut q, &mut tau);
-        assert_eq!(q, [2.0, 5.0]);
-        c.sample(f64::NAN, &mut q, &mut tau);
-        assert_eq!(q, [0.0, 1.0]);
-        c.sample(0.75, &mut q, &mut tau);
-        assert_eq!(tau, [30.0, -5.0]);
-    }
-
     #[test]
     fn a_missing_file_is_an_error_message_not_a_panic() {
         let mut p = MotionPanel {
@@ -504,7 +454,7 @@ mod tests {
             std::thread::sleep(std::time::Duration::from_millis(5));
         }
         assert!(!p.running());
-        assert!(p.clip.is_none());
+        assert!(p.motion.is_none());
         let e = p.error.as_deref().unwrap_or("");
         assert!(e.contains("/nonexistent/motion.json"), "{e}");
     }
