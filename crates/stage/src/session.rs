@@ -882,6 +882,12 @@ impl Session {
         self.update_kinematics()
     }
 
+    /// The scene's loads as the file gives them (a force, or a carried mass), one per
+    /// [`Session::loads`] entry and in the same order.
+    pub fn load_specs(&self) -> &[LoadSpec] {
+        &self.extras.loads
+    }
+
     /// The scene's grasp study (`"grasp"` block), if any.
     pub fn grasp_study(&self) -> Option<&optim::grasp::GraspStudy> {
         self.extras.grasp.as_ref()

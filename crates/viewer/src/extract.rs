@@ -307,6 +307,26 @@ pub struct Highlight {
 pub const OBSTACLE_COLOR: [u8; 4] = [150, 165, 190, 255];
 /// Colour of a grasped object (sRGB).
 pub const GRASP_OBJECT_COLOR: [u8; 4] = [70, 74, 84, 255];
+/// Colour of a carried load's box (sRGB): violet, unlike the skin, the props and the
+/// handles.
+pub const LOAD_COLOR: [u8; 4] = [176, 96, 214, 255];
+/// Density a carried load's box is drawn at (kg/m^3): water's.
+pub const LOAD_DENSITY_KG_M3: f64 = 1000.0;
+/// Smallest and largest side of a carried load's box (m).
+pub const LOAD_SIDE_RANGE_M: (f64, f64) = (0.04, 0.40);
+
+/// The side (m) of the cube of `mass_kg` at the density of water, `(m / 1000 kg/m^3)^(1/3)`,
+/// clamped to [`LOAD_SIDE_RANGE_M`] (a non-finite or negative mass gets the smallest).
+pub fn load_box_side_m(mass_kg: f64) -> f32 {
+    let (lo, hi) = LOAD_SIDE_RANGE_M;
+    let side = (mass_kg.max(0.0) / LOAD_DENSITY_KG_M3).cbrt();
+    (if side.is_finite() {
+        side.clamp(lo, hi)
+    } else {
+        lo
+    }) as f32
+}
+
 /// Colour of the look-at handle and the line of sight (sRGB).
 pub const LOOK_AT_COLOR: [u8; 4] = [110, 230, 140, 255];
 
@@ -415,7 +435,8 @@ pub fn extract_into(
         out.opaque.indices.extend_from_slice(&mesh.indices);
     }
     // The scene's objects.
-    let mut caster_points: Vec<Vec3> = Vec::with_capacity(4 + 2 * world.objects.len());
+    let mut caster_points: Vec<Vec3> =
+        Vec::with_capacity(4 + 2 * (world.objects.len() + world.loads.len()));
     for object in &world.objects {
         let color = object.color.map_or(OBSTACLE_COLOR, |c| rgba(c, 255));
         for o in &object.shapes {
@@ -428,6 +449,21 @@ pub fn extract_into(
         let (lo, hi) = out.opaque.push_obstacle(o, GRASP_OBJECT_COLOR);
         caster_points.push(lo);
         caster_points.push(hi);
+    }
+    // Each load given as a mass: a box of that mass of water, centred at its point.
+    for (spec, load) in world.load_specs().iter().zip(&world.loads) {
+        let (Some(mass), Some(frame)) = (spec.mass_kg, world.data.world_from_joint.get(load.joint))
+        else {
+            continue;
+        };
+        let at = frame.transform_point3(load.point_in_joint).as_vec3();
+        if !at.is_finite() {
+            continue;
+        }
+        let half = Vec3::splat(0.5 * load_box_side_m(mass));
+        out.opaque.push_box(at, 2.0 * half, LOAD_COLOR);
+        caster_points.push(at - half);
+        caster_points.push(at + half);
     }
     out.shadow_caster_indices = out.opaque.indices.len() as u32;
     let avatar = world.avatar_bounds();
@@ -879,6 +915,68 @@ mod tests {
             assert!(((p - c).length() - diag).abs() < 1e-5);
             assert!(p.cmpge(lo - 1e-5).all() && p.cmple(hi + 1e-5).all());
         }
+    }
+
+    #[test]
+    fn a_carried_mass_is_a_box_of_water_at_its_point() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../assets/scenes/hold-9kg.json");
+        let w = Session::from_scene(&Scene::load(&path).expect("hold-9kg")).expect("world");
+        let load = &w.loads[0];
+        let at = w.data.world_from_joint[load.joint]
+            .transform_point3(load.point_in_joint)
+            .as_vec3();
+        let palm = w.model.point_index("r_palm").expect("palm");
+        let p = &w.model.points[palm];
+        let palm_at = w.data.world_from_joint[p.joint]
+            .transform_point3(p.point_in_joint)
+            .as_vec3();
+        assert!((at - palm_at).length() < 1e-6, "the load is in the hand");
+        // 9 kg of water: a cube of (0.009 m^3)^(1/3) = 20.8 cm.
+        let side = 0.009f32.cbrt();
+        assert!((load_box_side_m(9.0) - side).abs() < 1e-6);
+        let s = extract(&w, &DisplayOptions::default(), Highlight::default());
+        let coloured: Vec<Vec3> = s
+            .opaque
+            .vertices
+            .iter()
+            .filter(|v| v.color == LOAD_COLOR)
+            .map(|v| Vec3::from(v.position))
+            .collect();
+        assert_eq!(coloured.len(), 24, "one box: six faces of four vertices");
+        let (lo, hi) = coloured.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), v| {
+            (lo.min(*v), hi.max(*v))
+        });
+        assert!(
+            ((lo + hi) * 0.5 - at).length() < 1e-5,
+            "centred at the load's point"
+        );
+        assert!(((hi - lo) - Vec3::splat(side)).abs().max_element() < 1e-5);
+        // A shadow caster, drawn before the ground.
+        let first = s
+            .opaque
+            .vertices
+            .iter()
+            .position(|v| v.color == LOAD_COLOR)
+            .expect("box") as u32;
+        let caster = &s.opaque.indices[..s.shadow_caster_indices as usize];
+        assert!(caster.contains(&first));
+        // A force is no mass: no box; the side is clamped to 4..40 cm.
+        let scene = Scene::from_json(
+            r#"{"anthropometry": {"preset": "P50M"},
+                "loads": [{"point": "r_palm", "force": [0.0, 0.0, -50.0]}]}"#,
+            None,
+        )
+        .expect("scene");
+        let pushed = extract(
+            &Session::from_scene(&scene).expect("world"),
+            &DisplayOptions::default(),
+            Highlight::default(),
+        );
+        assert!(pushed.opaque.vertices.iter().all(|v| v.color != LOAD_COLOR));
+        assert_eq!(load_box_side_m(0.001), 0.04);
+        assert_eq!(load_box_side_m(500.0), 0.40);
+        assert_eq!(load_box_side_m(f64::NAN), 0.04);
     }
 
     #[test]
