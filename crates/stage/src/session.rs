@@ -837,19 +837,19 @@ impl Session {
         tau_motion: &[f64],
     ) -> Result<(), StageError> {
         self.q.iter_mut().for_each(|v| *v = 0.0);
-        let mut found = Vec::with_capacity(names.len());
+        // Two passes over the names, so that a frame allocates nothing.
+        let shown = |k: usize| q_motion.get(k).is_some_and(|v| v.is_finite());
         for (k, name) in names.iter().enumerate() {
-            if let (Ok(i), Some(&v)) = (self.model.dof_index(name), q_motion.get(k))
-                && v.is_finite()
-            {
-                self.q[i] = v;
-                found.push((i, k));
+            if let (Ok(i), true) = (self.model.dof_index(name), shown(k)) {
+                self.q[i] = q_motion[k];
             }
         }
         self.update_kinematics()?;
         let a = &mut self.analyses;
-        for (i, k) in found {
-            if let Some(&t) = tau_motion.get(k) {
+        for (k, name) in names.iter().enumerate() {
+            if let (Ok(i), true, Some(&t)) =
+                (self.model.dof_index(name), shown(k), tau_motion.get(k))
+            {
                 a.torques[i] = t;
             }
         }

@@ -309,6 +309,9 @@ fn a_scene_with_the_car_seat_solves_without_a_sphere_inside_the_seat() {
     // The app's solver: frames of the IK session (which picks the sphere-obstacle pairs
     // near the current posture every frame) until it converges.
     let mut w = Session::from_scene(&scene).unwrap();
+    // A generous budget: the frames of a debug build on a loaded machine would otherwise end
+    // by time, not by convergence (the test checks postures, not speed).
+    w.settings.app.frame_budget_us = 200_000;
     let mut status = None;
     for _ in 0..400 {
         let r = w.solve_posture().unwrap();
