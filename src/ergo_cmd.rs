@@ -16,66 +16,32 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use ergonomics::niosh::LiftOutput;
+use ergonomics::Side;
 use ergonomics::reach::{
     ReachEnvelope, ReachOptions, ReachProblem, Stance, reach_envelope, stance_anchor, translated,
 };
-use ergonomics::{Assessment, Side};
-use serde::Serialize;
 use skeleton::Model;
 
 use crate::io::write_atomic;
 
-/// What `mannequin ergo --json` prints.
-#[derive(Debug, Serialize)]
-pub struct ErgoOutput {
-    /// "solved" (the scene's predicted posture) or "initial" (`--no-solve`).
-    pub posture: &'static str,
-    /// Solver status when solved.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub solve_status: Option<String>,
-    /// RULA, L4/L5 loads, strength percentages, balance on the standing feet.
-    #[serde(flatten)]
-    pub assessment: Assessment,
-    /// The lift task and its lifting-equation result, when the scene describes a lift.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub lift: Option<LiftOutput>,
-}
+pub use stage::report::ErgoOutput;
 
 /// Assesses a scene file: its session's analyses of the solved (or, with `no_solve`, the
-/// initial) posture, the body standing on its pinned feet.
+/// initial) posture, the body standing on its pinned feet ([`stage::report::ergonomics_report`]).
 pub fn assess(path: &Path, no_solve: bool) -> Result<ErgoOutput> {
     let scene = crate::solve_cmd::read_scene(path)?;
     let mut session = crate::solve_cmd::session(&scene, path)?;
-    let status = if no_solve {
+    let solved = if no_solve {
         None
     } else {
-        let solved = session
-            .solve_cold()
-            .with_context(|| format!("solving scene {}", path.display()))?;
-        Some(match solved.report {
-            Some(r) => format!("{:?}", r.status),
-            None => format!("{:?}", solved.summary.status),
-        })
+        Some(
+            session
+                .solve_cold()
+                .with_context(|| format!("solving scene {}", path.display()))?,
+        )
     };
-    let a = &session.analyses;
-    let Some(assessment) = a.assessment.clone() else {
-        bail!(
-            "scene {}: the body lacks the joints the assessment reads",
-            path.display()
-        );
-    };
-    let lift = match &a.lift {
-        None => None,
-        Some(Ok(l)) => Some(l.clone()),
-        Some(Err(e)) => bail!("in the lift block of {}: {e}", path.display()),
-    };
-    Ok(ErgoOutput {
-        posture: if no_solve { "initial" } else { "solved" },
-        solve_status: status,
-        assessment,
-        lift,
-    })
+    stage::report::ergonomics_report(&session, solved.as_ref())
+        .with_context(|| format!("in scene {}", path.display()))
 }
 
 /// Runs `mannequin ergo`.

@@ -12,6 +12,7 @@
 //! - [`export`]: glTF 2.0, BVH, glTF posture import; [`obj`], [`props`]: OBJ reading and the
 //!   shipped props; [`io`]: atomic, kill-safe writes; [`json`]: duplicate keys and nesting
 //!   checked before a file is read.
+//! - [`report`]: the report of a solved scene every face prints.
 //! - [`stance`]: the one rule for the feet that carry the body (floor, balance, supports).
 //! - [`standard_ik`]: the damped-least-squares IK shown beside the optimization-based one;
 //!   [`joint_groups`]: DOF grouped by anatomical joint; [`muscle_overlay`]: muscle activations
@@ -31,6 +32,7 @@ pub mod muscle_overlay;
 pub mod obj;
 pub mod obj_avatar;
 pub mod props;
+pub mod report;
 pub mod scene;
 pub mod session;
 pub mod skinning;
