@@ -941,6 +941,16 @@ impl IkSession {
             self.warm = false;
         }
         self.reduced.set_variables(&self.x);
+        let mut report = report;
+        // A frame converges with the pairs chosen at its start; a posture that moved into a
+        // pair none of them covered (a sphere entering an obstacle it was far from) is not a
+        // solution yet: the next frame chooses that pair and goes on.
+        if report.status == SqpStatus::Converged {
+            let r = &mut self.reduced;
+            if r.problem.overlaps_uncovered_pair(&r.q).unwrap_or(true) {
+                report.status = SqpStatus::MaxIterations;
+            }
+        }
         self.last_report = Some(report);
         report
     }

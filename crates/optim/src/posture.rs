@@ -757,6 +757,44 @@ impl PostureProblem {
         Ok(())
     }
 
+    /// Whether posture `q` overlaps a pair that is not one of the problem's rows: a
+    /// self-collision pair (with self-collision on) or a sphere inside an obstacle, which the
+    /// pairs chosen by the last [`PostureProblem::prepare`] did not constrain. Runs forward
+    /// kinematics into [`PostureProblem::data`]; allocates nothing.
+    pub fn overlaps_uncovered_pair(&mut self, q: &[f64]) -> Result<bool, SkeletonError> {
+        forward_kinematics(&self.model, &mut self.data, q)?;
+        let m = &*self.model;
+        let rows = &self.row_owner_ineq;
+        let centre = |s: usize| {
+            self.data.world_from_joint[m.spheres[s].joint]
+                .transform_point3(m.spheres[s].center_in_joint)
+        };
+        if self.options.self_collision {
+            for &(a, b) in &m.collision_pairs {
+                let (a_, b_) = (a as usize, b as usize);
+                let reach = m.spheres[a_].radius_m + m.spheres[b_].radius_m;
+                if centre(a_).distance_squared(centre(b_)) < reach * reach
+                    && !rows.contains(&RowOwner::SelfCollision(a, b))
+                {
+                    return Ok(true);
+                }
+            }
+        }
+        for (oi, o) in self.obstacles.iter().enumerate().take(u16::MAX as usize) {
+            for s in 0..m.spheres.len().min(u16::MAX as usize) {
+                let c = centre(s);
+                let r = m.spheres[s].radius_m;
+                if bound_distance(o, c) < r
+                    && signed_distance(o, c).0 < r
+                    && !rows.contains(&RowOwner::Obstacle(s as u16, oi as u16))
+                {
+                    return Ok(true);
+                }
+            }
+        }
+        Ok(false)
+    }
+
     /// Chooses the collision and obstacle pairs that become constraints, from the posture
     /// `q` (the pairs closer than the margin, closest first, up to the limits), and lays out
     /// the rows. Call it before each solve (per frame in the IK session).
