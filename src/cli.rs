@@ -117,6 +117,28 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// A population study: a scene solved for bodies sampled from ANSUR II at every point
+    /// of a design grid; one CSV row per case, the accommodated share per design point
+    /// (`docs/study.md`).
+    Study {
+        /// The study spec (JSON).
+        spec: PathBuf,
+        /// Output CSV: one row per case.
+        #[arg(long)]
+        csv: PathBuf,
+        /// Also write the accommodation plot (PNG) against the first design variable.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print the accommodation as JSON instead of text.
+        #[arg(long)]
+        json: bool,
+        /// No progress on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Muscle activations by static optimization (founding paper, equation (4)).
     Muscle {
         /// Solve the founding paper's worked example (ten elbow and forearm muscles, wrist
@@ -552,6 +574,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             json,
             quiet,
         }) => crate::batch_cmd::run(&scenes, &presets, &csv, json, quiet),
+        Some(Command::Study {
+            spec,
+            csv,
+            plot,
+            threads,
+            json,
+            quiet,
+        }) => crate::study_cmd::run(&spec, &csv, plot.as_deref(), threads, json, quiet),
         Some(Command::Stress {
             muscle,
             activation,

@@ -13,6 +13,7 @@ mod muscle_cmd;
 mod progress;
 mod solve_cmd;
 mod stress_cmd;
+mod study_cmd;
 
 fn main() -> std::process::ExitCode {
     cli::run()

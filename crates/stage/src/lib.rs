@@ -38,6 +38,7 @@ pub mod session;
 pub mod skinning;
 pub mod stance;
 pub mod standard_ik;
+pub mod study;
 
 pub use error::StageError;
 pub use scene::Scene;
