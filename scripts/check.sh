@@ -50,5 +50,8 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 echo "== cargo test"
 cargo test --workspace --locked
 
+echo "== the Python package: build it into .venv and run its tests (scripts/python.sh)"
+scripts/python.sh test
+
 echo "== fuzzing the readers (60 s a target; scripts/fuzz.sh)"
 scripts/fuzz.sh 60

@@ -313,7 +313,9 @@ fn finite(v: DVec3, what: &str) -> Result<DVec3, SceneError> {
         Ok(v)
     } else {
         Err(SceneError::Invalid(format!(
-            "{what} {v} must be finite and within {MAX_COORDINATE_M} m"
+            // `{:?}` of an f64 is its shortest form (1e308, not 309 digits).
+            "{what} [{:?}, {:?}, {:?}] must be finite and within {MAX_COORDINATE_M} m",
+            v.x, v.y, v.z
         )))
     }
 }

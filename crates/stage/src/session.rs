@@ -520,7 +520,10 @@ pub struct Session {
 }
 
 fn invalid(e: impl std::fmt::Display) -> StageError {
-    StageError::InvalidScene(e.to_string())
+    // The problem's own errors already say "invalid scene: ".
+    let text = e.to_string();
+    let text = text.strip_prefix("invalid scene: ").unwrap_or(&text);
+    StageError::InvalidScene(text.to_owned())
 }
 
 fn point_label(spec: &PointSpec) -> String {

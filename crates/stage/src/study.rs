@@ -1019,7 +1019,10 @@ mod tests {
 
     #[test]
     fn the_constants_are_the_data_files() {
-        let text = include_str!("../../../data/ansur2_correlations.csv");
+        let text = include_str!(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../data/ansur2_correlations.csv"
+        ));
         let mut rows = 0;
         for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
             let f: Vec<&str> = line.split(',').collect();

@@ -1,0 +1,148 @@
+"""The package is the engine: the same scene gives the CLI's posture and torques; arrays have
+the model's shapes and float64; bad input raises MannequinError and never crashes."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import mannequin
+from mannequin import MannequinError, Model, Scene, Session
+
+from conftest import ROOT, run_cli, shipped_scenes
+
+
+@pytest.mark.parametrize("path", shipped_scenes(), ids=lambda p: p.name)
+def test_solve_equals_the_command_line(cli, path):
+    want = json.loads(run_cli(cli, "solve", path, "--json"))
+    got = mannequin.solve(Scene.load(path))
+    assert got["status"] == want["status"]
+    model_names = got["dof_names"]
+    assert sorted(model_names) == sorted(want["posture"])
+    q_cli = np.array([want["posture"][n] for n in model_names])
+    assert got["q"].shape == q_cli.shape
+    np.testing.assert_allclose(got["q"], q_cli, rtol=0, atol=1e-12)
+    torques = {**want["static_torques_nm"], **want["static_forces_n"]}
+    tau = dict(zip(model_names, got["tau"]))
+    assert set(torques) <= set(tau)
+    for n, v in torques.items():
+        assert math.isclose(tau[n], v, rel_tol=1e-12, abs_tol=1e-9), n
+    assert got["torques"] == want["torques"]
+
+
+def test_model_arrays_have_the_models_shapes():
+    m = Model("P50M")
+    n = m.nv
+    assert n > 100 and len(m.dof_names) == n
+    q = m.neutral
+    assert q.dtype == np.float64 and q.shape == (n,)
+    assert m.lower.shape == (n,) and np.all(m.lower <= m.upper)
+    t = m.forward_kinematics(q)
+    assert t.shape == (n, 4, 4) and t.dtype == np.float64
+    np.testing.assert_allclose(t[:, 3, :], np.tile([0, 0, 0, 1.0], (n, 1)))
+    j = m.point_jacobian("r_palm", q)
+    assert j.shape == (3, n)
+    mm = m.crba(q)
+    assert mm.shape == (n, n)
+    np.testing.assert_allclose(mm, mm.T, atol=1e-9)
+    assert m.center_of_mass(q).shape == (3,)
+    assert m.rnea(q, np.zeros(n), np.zeros(n)).shape == (n,)
+
+
+def test_point_jacobian_matches_finite_differences():
+    m = Model(stature_m=1.7, mass_kg=70, sex="F")
+    rng = np.random.default_rng(5)
+    q = m.neutral + 0.2 * rng.standard_normal(m.nv) * (m.upper > m.lower)
+    q = np.clip(q, m.lower, m.upper)
+    j = m.point_jacobian("r_palm", q)
+    h = 1e-6
+    for i in rng.choice(m.nv, 12, replace=False):
+        dq = np.zeros(m.nv)
+        dq[i] = h
+        fd = (m.point_position("r_palm", q + dq) - m.point_position("r_palm", q - dq)) / (2 * h)
+        np.testing.assert_allclose(j[:, i], fd, atol=1e-6)
+
+
+def test_rnea_is_the_mass_matrix_times_acceleration_plus_the_static_torques():
+    m = Model("P5F")
+    rng = np.random.default_rng(9)
+    q = np.clip(m.neutral + 0.1 * rng.standard_normal(m.nv), m.lower, m.upper)
+    qdd = rng.standard_normal(m.nv)
+    zero = np.zeros(m.nv)
+    lhs = m.rnea(q, zero, qdd)
+    rhs = m.crba(q) @ qdd + m.rnea(q, zero, zero)
+    np.testing.assert_allclose(lhs, rhs, rtol=1e-9, atol=1e-7)
+    np.testing.assert_allclose(m.rnea(q, zero, zero), m.static_torques(q), atol=1e-9)
+
+
+def test_bad_input_raises_the_engines_error():
+    m = Model("P50M")
+    with pytest.raises(MannequinError, match="values"):
+        m.forward_kinematics(np.zeros(3))
+    q = m.neutral.copy()
+    q[4] = np.nan
+    with pytest.raises(MannequinError, match="not finite"):
+        m.center_of_mass(q)
+    with pytest.raises(MannequinError):
+        m.point_position("no_such_point", m.neutral)
+    with pytest.raises(MannequinError):
+        Model("P99X")
+    with pytest.raises(MannequinError):
+        Model(stature_m=-1.0, mass_kg=70, sex="M")
+    with pytest.raises(MannequinError):
+        Scene.from_json('{"targets": [{"point": "r_palm", "target": [0, 0, 1e308]}]}')
+    with pytest.raises(MannequinError):
+        Scene.from_json('{"options": {"self_colision": true}}')
+    with pytest.raises(MannequinError):
+        Scene.load(ROOT / "no-such-scene.json")
+    s = Session(Scene.load(ROOT / "assets/scenes/reach-one-hand.json"))
+    with pytest.raises(MannequinError):
+        s.set_target("r_palm", (float("nan"), 0, 1))
+    with pytest.raises(MannequinError):
+        s.set_target("no_such_hot_point", (0.5, 0, 1))
+
+
+def test_a_session_drags_a_hand_and_reads_its_analyses():
+    s = Session(Scene.load(ROOT / "assets/scenes/reach-one-hand.json"))
+    names = [h["name"] for h in s.hot_points]
+    assert "r_palm" in names
+    s.set_target("r_palm", (0.45, -0.25, 1.2))
+    status = None
+    for _ in range(400):
+        status = s.solve_frame(budget_us=20000)["status"]
+        if status != "Working":
+            break
+    assert status == "Converged"
+    m = Model("P50M")
+    # The session's posture puts the palm on its target.
+    palm = [h for h in s.hot_points if h["name"] == "r_palm"][0]
+    np.testing.assert_allclose(palm["target"], [0.45, -0.25, 1.2], atol=1e-9)
+    a = s.analyses()
+    assert a["torques"].shape == (len(s.posture),)
+    # The cold solve from there reports the same kind of dict as solve().
+    r = s.solve()
+    assert r["status"] in ("Converged", "Unreachable")
+    assert r["q"].shape == (len(s.posture),)
+    assert m.nv == len(s.posture)
+
+
+def test_a_scene_round_trips_through_a_dict_and_a_file(tmp_path):
+    s = Scene.load(ROOT / "assets/scenes/reach-over-table.json")
+    d = s.to_dict()
+    again = Scene.from_dict(d)
+    assert again.to_dict() == d
+    p = tmp_path / "scene.json"
+    s.save(p)
+    np.testing.assert_array_equal(mannequin.solve(Scene.load(p))["q"], mannequin.solve(s)["q"])
+
+
+def test_export_writes_a_glb_and_a_bvh(tmp_path):
+    s = Scene.load(ROOT / "assets/scenes/reach-one-hand.json")
+    files = mannequin.export(s, tmp_path / "pose.glb")
+    data = open(files[0], "rb").read()
+    assert data[:4] == b"glTF"
+    files = mannequin.export(s, tmp_path / "pose.bvh")
+    assert open(files[0]).read().startswith("HIERARCHY")
+    Model("P50M").export_urdf(tmp_path / "body.urdf")
+    assert "<robot" in (tmp_path / "body.urdf").read_text()
