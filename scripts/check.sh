@@ -23,7 +23,7 @@ echo "== cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
 echo "== the math crates and the engine (stage) depend on no GUI/GPU crate"
-if cargo tree -p skeleton -p optim -p muscle -p ergonomics -p stage -e normal --prefix none --locked \
+if cargo tree -p nlp -p skeleton -p optim -p muscle -p ergonomics -p stage -e normal --prefix none --locked \
     | grep -E '^(wgpu|egui|eframe|winit|egui-wgpu|egui_kittest)[ -]'; then
   echo "error: a math crate or the engine depends on a GUI or GPU crate" >&2
   exit 1
@@ -41,6 +41,13 @@ echo "== nothing reads outside the repository"
 if grep -rnE '\.\./shared|/work/shared|\.\./\.\./\.\./' --include='*.rs' --include='*.py' --include='*.sh' \
     --include='*.toml' --exclude=check.sh crates src tests scripts bench; then
   echo "error: a file reads outside the repository (reference data belongs in data/)" >&2
+  exit 1
+fi
+
+echo "== nlp depends on nothing but std"
+if [ "$(cargo tree -p nlp -e normal --prefix none --locked | wc -l)" -ne 1 ]; then
+  cargo tree -p nlp -e normal --locked >&2
+  echo "error: nlp has a dependency" >&2
   exit 1
 fi
 

@@ -4,11 +4,11 @@
 //! `sum_i r_ij x_ij a_i Fmax_i = T_j` for every joint axis `j` and `0 <= a_i <= 1`, where `r` is
 //! a moment arm, `x` the rotational component of the muscle's unit line of action and `Fmax`
 //! the maximum isometric force. The problem is a small strictly convex QP, solved exactly by
-//! the active-set QP of the optim crate. When the torques exceed what the muscles can produce,
+//! the active-set QP of the nlp crate. When the torques exceed what the muscles can produce,
 //! the closest torques are found instead (a weighted least-squares relaxation), and the
 //! joints over capacity are reported with their residuals.
 
-use optim::qp::{QpHessian, QpProblem, QpSolver, QpStart, QpStatus};
+use nlp::qp::{QpHessian, QpProblem, QpSolver, QpStart, QpStatus};
 use serde::Serialize;
 
 /// Maximum muscle stress used for `Fmax = stress x PCSA` (Pa): 600 kPa, as in the founding
@@ -114,7 +114,7 @@ const RELAXATION_WEIGHT: f64 = 1.0e8;
 /// Exact problem (founding paper eq. (4)): `min sum a_i^2` s.t. `C a = T`, `0 <= a <= 1`,
 /// solved by a semismooth Newton method on its `m`-variable dual (see `dual_newton`; warm
 /// started from the previous multipliers with [`ActivationSolver::set_warm_start`]), with
-/// optim's Goldfarb-Idnani active-set QP (`H = 2 I`, so `H^{-1}` is known) as the fallback
+/// nlp's Goldfarb-Idnani active-set QP (`H = 2 I`, so `H^{-1}` is known) as the fallback
 /// when that does not converge. When the QP is infeasible (torques beyond capacity), the closest torques are produced instead:
 /// `min sum a_i^2 + w sum t_j^2` s.t. `C a + t = T`, `0 <= a <= 1`, `t` free, with `w = 1e8`,
 /// which makes `C a` the least-squares closest achievable torques and `t` the residuals

@@ -3,6 +3,9 @@
 //! switched counting on, so the test harness's own threads cannot disturb the count.
 #![allow(clippy::unwrap_used)]
 
+// The random QPs of the nlp crate's tests (the solvers live there; this test also checks the
+// posture problem and the IK session, hence it stays here with its counting allocator).
+#[path = "../../nlp/tests/common/mod.rs"]
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};

@@ -6,12 +6,12 @@
 //! - cold (from the unconstrained minimum) or warm (from the optimal working set of the
 //!   unperturbed problem, after perturbing `g`).
 //!
-//! Run with `cargo bench -p optim --bench qp -- --warm-up-time 1 --measurement-time 3`.
+//! Run with `cargo bench -p nlp --bench qp -- --warm-up-time 1 --measurement-time 3`.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use optim::qp::{QpHessian, QpProblem, QpSolver, QpStart, QpStatus};
+use nlp::qp::{QpHessian, QpProblem, QpSolver, QpStart, QpStatus};
 
 const N: usize = 110;
 const ME: usize = 12;

@@ -11,7 +11,7 @@ mod common;
 use common::Lcg;
 use std::ops::ControlFlow;
 
-use optim::sqp::{IterationInfo, NlpProblem, SqpOptions, SqpSolver, SqpStart, SqpStatus};
+use nlp::sqp::{IterationInfo, NlpProblem, SqpOptions, SqpSolver, SqpStart, SqpStatus};
 
 const INF: f64 = f64::INFINITY;
 

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{Lcg, qp_kkt_error, random_qp};
-use optim::qp::{ConstraintRef, QpHessian, QpOptions, QpProblem, QpSolver, QpStart, QpStatus};
+use nlp::qp::{ConstraintRef, QpHessian, QpOptions, QpProblem, QpSolver, QpStart, QpStatus};
 
 const INF: f64 = f64::INFINITY;
 
@@ -460,7 +460,7 @@ fn passed_deadline_stops_the_solve() {
     assert_eq!(s.solve(&qp.problem(), QpStart::Cold), QpStatus::Optimal);
     let needed = s.iterations();
     assert!(
-        needed > optim::qp::DEADLINE_CHECK_EVERY,
+        needed > nlp::qp::DEADLINE_CHECK_EVERY,
         "the test needs a longer solve ({needed} iterations)"
     );
     let past = std::time::Instant::now();
@@ -468,7 +468,7 @@ fn passed_deadline_stops_the_solve() {
         s.solve_with_deadline(&qp.problem(), QpStart::Cold, Some(past)),
         QpStatus::TimeLimit
     );
-    assert_eq!(s.iterations(), optim::qp::DEADLINE_CHECK_EVERY);
+    assert_eq!(s.iterations(), nlp::qp::DEADLINE_CHECK_EVERY);
     assert!(s.x().iter().all(|v| v.is_finite()));
     // A deadline far away changes nothing.
     let later = past + std::time::Duration::from_secs(3600);

@@ -6,7 +6,7 @@
 mod common;
 
 use common::{Lcg, qp_kkt_error, random_qp};
-use optim::qp::{QpSolver, QpStart, QpStatus};
+use nlp::qp::{QpSolver, QpStart, QpStatus};
 use proptest::prelude::*;
 
 proptest! {

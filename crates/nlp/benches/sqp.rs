@@ -3,12 +3,12 @@
 //! inequalities (joints outside a disc) and joint limits. Each benchmark iteration moves the
 //! target by one "frame" and re-solves warm-started (or cold from the previous posture).
 //!
-//! Run with `cargo bench -p optim --bench sqp -- --warm-up-time 1 --measurement-time 3`.
+//! Run with `cargo bench -p nlp --bench sqp -- --warm-up-time 1 --measurement-time 3`.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use optim::sqp::{NlpProblem, SqpOptions, SqpSolver, SqpStart, SqpStatus};
+use nlp::sqp::{NlpProblem, SqpOptions, SqpSolver, SqpStart, SqpStatus};
 
 const N: usize = 110;
 const KEEP_OUT: [usize; 10] = [10, 20, 30, 40, 50, 60, 70, 80, 90, 100];

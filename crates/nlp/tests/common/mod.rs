@@ -1,4 +1,5 @@
-//! Shared helpers of the optim integration tests: a deterministic LCG and random QPs.
+//! Shared helpers of the nlp integration tests (and of optim's `no_alloc` test, which includes
+//! this file): a deterministic LCG and random QPs.
 #![allow(dead_code)]
 
 /// Tiny deterministic linear congruential generator (Knuth's MMIX constants).
@@ -114,9 +115,9 @@ pub fn random_qp(rng: &mut Lcg, n: usize, me: usize, mi: usize) -> RandomQp {
 }
 
 impl RandomQp {
-    pub fn problem(&self) -> optim::qp::QpProblem<'_> {
-        optim::qp::QpProblem {
-            hessian: optim::qp::QpHessian::Dense(&self.h),
+    pub fn problem(&self) -> nlp::qp::QpProblem<'_> {
+        nlp::qp::QpProblem {
+            hessian: nlp::qp::QpHessian::Dense(&self.h),
             g: &self.g,
             a_eq: &self.a_eq,
             b_eq: &self.b_eq,

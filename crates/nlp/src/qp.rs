@@ -370,7 +370,7 @@ struct Core {
 /// Dense dual active-set QP solver with a workspace allocated once.
 ///
 /// ```
-/// use optim::qp::{QpHessian, QpProblem, QpSolver, QpStart, QpStatus};
+/// use nlp::qp::{QpHessian, QpProblem, QpSolver, QpStart, QpStatus};
 /// // min 0.5 |x|^2 - x0 - x1  s.t.  x0 + x1 = 1, 0 <= x <= 1
 /// let h = [1.0, 0.0, 0.0, 1.0];
 /// let qp = QpProblem {

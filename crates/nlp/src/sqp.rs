@@ -197,7 +197,7 @@ pub struct SqpOptions {
     /// Enter elastic mode when the linearised constraints are inconsistent. When `false` the
     /// solve stops there instead, with [`SqpStatus::Unreachable`], the best iterate and
     /// `elastic == false` in the report: for callers that relax the problem their own way
-    /// (e.g. [`crate::ik::solve_posture`] turns unreachable targets into distances to
+    /// (e.g. `optim::ik::solve_posture` turns unreachable targets into distances to
     /// minimise). Default `true`.
     pub elastic_mode: bool,
     /// Armijo sufficient-decrease constant of the line search. Default `1e-4`.
@@ -349,7 +349,7 @@ enum LineSearch {
 /// SQP solver with all its storage, built once per problem size and reused every frame.
 ///
 /// ```
-/// use optim::sqp::{NlpProblem, SqpSolver, SqpStart, SqpStatus};
+/// use nlp::sqp::{NlpProblem, SqpSolver, SqpStart, SqpStatus};
 /// // min (x0 - 1)^2 + (x1 - 2)^2  s.t.  x0 + x1 = 1
 /// struct P;
 /// impl NlpProblem for P {
