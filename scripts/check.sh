@@ -51,6 +51,15 @@ if [ "$(cargo tree -p nlp -e normal --prefix none --locked | wc -l)" -ne 1 ]; th
   exit 1
 fi
 
+echo "== muscle without its fem feature: no faer, pulp or rayon, and it builds and passes alone"
+if cargo tree -p muscle --no-default-features -e normal --prefix none --locked \
+    | grep -E '^(faer|pulp|rayon)'; then
+  echo "error: muscle depends on the FEM stack without its fem feature" >&2
+  exit 1
+fi
+cargo clippy -p muscle --no-default-features --all-targets --locked -- -D warnings
+cargo test -p muscle --no-default-features --locked
+
 echo "== cargo doc"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 

@@ -1,6 +1,7 @@
 //! Muscles of the mannequin: musculoskeletal geometry (muscle paths on the model's segments,
 //! moment arms from the posture) and static optimization of muscle activations (the founding
-//! paper's equation (4)); muscle stress by NURBS finite elements ([`nurbs`], [`fem`]).
+//! paper's equation (4)); muscle stress by NURBS finite elements (`nurbs`, `fem`), behind the
+//! default-on cargo feature `fem` (without it the crate needs neither faer, pulp nor rayon).
 //!
 //! Conventions: SI units (N, m, N·m); activations are dimensionless in [0, 1]; the maximum
 //! isometric force of a muscle is `F_max = 600 kPa x PCSA` (the founding paper, after Berme et
@@ -9,8 +10,10 @@
 //! (`skeleton::rnea::static_torques`), and the muscles produce them: `C a = T`.
 
 pub mod error;
+#[cfg(feature = "fem")]
 pub mod fem;
 pub mod geometry;
+#[cfg(feature = "fem")]
 pub mod nurbs;
 pub mod posture;
 pub mod static_opt;
