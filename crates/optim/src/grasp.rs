@@ -32,7 +32,7 @@
 //!   SIGGRAPH 1991;
 //! - the joint ranges of the model (the hand's from `data/hand_joint_rom.csv`).
 //!
-//! The problem is solved on [`Model::reduced`] (only the hand's DOF, or the arm's too), so a
+//! The problem is solved on a [`reduced_model`] (only the hand's DOF, or the arm's too), so a
 //! grasp has 25 to 32 variables; [`GraspSession`] keeps the problem and the SQP solver for
 //! repeated solves, [`solve_grasp`] is the one-call form. An object the fingers cannot close
 //! around gives [`GraspStatus::Unreachable`] with each digit's residuals: the closure of each
@@ -44,6 +44,7 @@ use glam::{DAffine3, DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 use skeleton::kinematics::forward_kinematics;
 use skeleton::model::NO_PARENT;
+use skeleton::reduce::reduced_model;
 use skeleton::{Data, JointKind, Model, SkeletonError};
 
 use crate::geometry::{Obstacle, TriMesh, signed_distance};
@@ -658,7 +659,7 @@ impl GraspProblem {
             )));
         }
         let names: Vec<&str> = keep.iter().map(String::as_str).collect();
-        let reduced = model.reduced(&names, q0)?;
+        let reduced = reduced_model(model, &names, q0)?;
         let full_index = reduced
             .dof_names
             .iter()

@@ -39,6 +39,7 @@ pub mod jacobian;
 pub mod kinematics;
 pub mod lagrangian;
 pub mod model;
+pub mod reduce;
 pub mod rnea;
 pub mod rnea_derivatives;
 pub mod sample_models;

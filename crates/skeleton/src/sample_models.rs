@@ -179,5 +179,5 @@ pub fn upper_body_21(a: &Anthropometry) -> Result<Model, SkeletonError> {
     let full = build_body(a)?;
     let names = upper_body_21_dofs();
     let keep: Vec<&str> = names.iter().map(String::as_str).collect();
-    full.reduced(&keep, &full.zero_posture())
+    crate::reduce::reduced_model(&full, &keep, &full.zero_posture())
 }
