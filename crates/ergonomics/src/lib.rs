@@ -40,34 +40,8 @@ pub enum ErgoError {
     Invalid(String),
 }
 
-/// A side of the body.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Side {
-    /// Left.
-    Left,
-    /// Right.
-    #[default]
-    Right,
-}
-
-impl Side {
-    /// 0 for left, 1 for right.
-    pub fn index(self) -> usize {
-        match self {
-            Side::Left => 0,
-            Side::Right => 1,
-        }
-    }
-
-    /// The model's name prefix: "l" or "r".
-    pub fn prefix(self) -> &'static str {
-        match self {
-            Side::Left => "l",
-            Side::Right => "r",
-        }
-    }
-}
+/// A side of the body (the body's [`skeleton::Side`], re-exported here).
+pub use skeleton::Side;
 
 /// Options of an assessment.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]

@@ -42,23 +42,20 @@ pub const STANDARD_ASSET: &str = include_str!(concat!(
     "/../../assets/muscles/muscles.json"
 ));
 
-/// Body side of a muscle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-pub enum Side {
-    /// The left side (`l_` DOF and points).
-    Left,
-    /// The right side (`r_` DOF and points).
-    Right,
-}
+/// Body side of a muscle (the body's [`skeleton::Side`], re-exported here).
+pub use skeleton::Side;
 
-impl Side {
-    /// The DOF and point name prefix, `"l"` or `"r"`.
-    pub fn prefix(self) -> &'static str {
-        match self {
-            Side::Left => "l",
-            Side::Right => "r",
-        }
-    }
+/// Serialises a muscle's side as `"Left"` / `"Right"`, the names [`Muscle`]'s JSON has always
+/// used (the scene formats' sides are lower case).
+fn serialize_side<S: serde::Serializer>(side: &Side, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_unit_variant(
+        "Side",
+        side.index() as u32,
+        match side {
+            Side::Left => "Left",
+            Side::Right => "Right",
+        },
+    )
 }
 
 /// A path point fixed in a joint frame.
@@ -79,6 +76,7 @@ pub struct Muscle {
     /// elements.
     pub group: String,
     /// Side.
+    #[serde(serialize_with = "serialize_side")]
     pub side: Side,
     /// Source model key (`gait2392`, `arm26`, `das4`; the asset's `sources` cite them).
     pub source: String,

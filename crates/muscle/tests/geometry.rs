@@ -301,3 +301,19 @@ fn the_asset_carries_the_source_parameters() {
         assert_eq!(m["tendon_slack_length_m"].as_f64(), Some(f(5)), "{key}");
     }
 }
+
+#[test]
+fn a_muscle_serialises_its_side_as_before() {
+    // The side is skeleton's Side (lower case in the scene formats), but a muscle's JSON keeps
+    // its "Left" / "Right".
+    let set = MuscleSet::standard(&human_p50m()).expect("loads");
+    for (side, name) in [(muscle::Side::Left, "Left"), (muscle::Side::Right, "Right")] {
+        let m = set
+            .muscles
+            .iter()
+            .find(|m| m.side == side)
+            .expect("a muscle");
+        let v = serde_json::to_value(m).expect("serialises");
+        assert_eq!(v["side"], name, "{v}");
+    }
+}

@@ -63,26 +63,8 @@ pub enum GraspError {
     Invalid(String),
 }
 
-/// Which hand.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Side {
-    /// The left hand (`l_` names).
-    Left,
-    /// The right hand (`r_` names).
-    #[default]
-    Right,
-}
-
-impl Side {
-    /// The name prefix of the side's DOF and points (`l` or `r`).
-    pub fn prefix(self) -> &'static str {
-        match self {
-            Side::Left => "l",
-            Side::Right => "r",
-        }
-    }
-}
+/// Which hand (the body's [`skeleton::Side`], re-exported here for the grasp API).
+pub use skeleton::Side;
 
 /// The grasp type (Napier 1956: power and precision grips).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

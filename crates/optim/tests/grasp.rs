@@ -420,3 +420,15 @@ fn with_the_wrist_free_the_palm_comes_to_a_handle_placed_off_it() {
     .fold(0.0, f64::max);
     assert!(moved > 1e-3, "the wrist moved {moved}");
 }
+
+#[test]
+fn sides_read_and_write_the_scene_files_names() {
+    use optim::grasp::Side;
+    for (side, json) in [(Side::Left, "\"left\""), (Side::Right, "\"right\"")] {
+        assert_eq!(serde_json::to_string(&side).expect("writes"), json);
+        assert_eq!(serde_json::from_str::<Side>(json).expect("reads"), side);
+        assert_eq!(side.prefix(), &json[1..2]);
+    }
+    assert!(serde_json::from_str::<Side>("\"Left\"").is_err());
+    assert_eq!(Side::default(), Side::Right);
+}

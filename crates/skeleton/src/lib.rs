@@ -43,6 +43,7 @@ pub mod reduce;
 pub mod rnea;
 pub mod rnea_derivatives;
 pub mod sample_models;
+pub mod side;
 pub mod support;
 pub mod urdf;
 
@@ -51,6 +52,7 @@ pub use data::Data;
 pub use error::SkeletonError;
 pub use model::{BodyPoint, CollisionSphere, Joint, JointKind, Model, ModelBuilder};
 pub use rnea::PointLoad;
+pub use side::Side;
 
 /// Standard gravity, m/s², pointing along -Z.
 pub const GRAVITY_MPS2: f64 = 9.81;
