@@ -2,8 +2,7 @@
 //! ([`crate::geometry::MomentArms`]) and static optimization
 //! ([`crate::static_opt::ActivationSolver`]) for the torques of any set of DOF at once.
 
-use skeleton::kinematics::parent_from_joint;
-use skeleton::model::NO_PARENT;
+use skeleton::kinematics::{chains_to, forward_kinematics_subset};
 use skeleton::{Data, Model};
 
 use crate::error::MuscleError;
@@ -21,7 +20,8 @@ pub struct PostureActivations {
     pub solver: ActivationSolver,
     data: Data,
     /// The joints whose frames the paths and the problem DOF need: every ancestor-or-self of
-    /// a path point's joint or a problem DOF, in topological order.
+    /// a path point's joint or a problem DOF, in topological order ([`chains_to`]), for
+    /// [`forward_kinematics_subset`].
     needed: Vec<usize>,
     torques_nm: Vec<f64>,
 }
@@ -36,20 +36,19 @@ impl PostureActivations {
     ) -> Result<PostureActivations, MuscleError> {
         let arms = MomentArms::new(model, &set, dofs)?;
         let solver = ActivationSolver::new(set.len(), dofs.len());
-        let mut mark = vec![false; model.nv()];
-        for &j in set.points.iter().map(|p| &p.joint).chain(dofs) {
-            let mut k = j;
-            while k != NO_PARENT && !mark[k] {
-                mark[k] = true;
-                k = model.parents[k];
-            }
-        }
+        let needed = chains_to(
+            model,
+            set.points
+                .iter()
+                .map(|p| p.joint)
+                .chain(dofs.iter().copied()),
+        )?;
         Ok(PostureActivations {
             set,
             arms,
             solver,
             data: Data::new(model),
-            needed: (0..model.nv()).filter(|&j| mark[j]).collect(),
+            needed,
             torques_nm: vec![0.0; dofs.len()],
         })
     }
@@ -117,12 +116,7 @@ impl PostureActivations {
                 expected: model.nv(),
             });
         }
-        let w = &mut self.data.world_from_joint;
-        for &i in &self.needed {
-            let local = parent_from_joint(model, i, q[i]);
-            let p = model.parents[i];
-            w[i] = if p == NO_PARENT { local } else { w[p] * local };
-        }
+        forward_kinematics_subset(model, &mut self.data, q, &self.needed)?;
         self.arms.update(&self.set, &self.data);
         for (t, &j) in self.torques_nm.iter_mut().zip(self.arms.dofs()) {
             *t = torques_nm[j];

@@ -1,4 +1,5 @@
-//! Forward kinematics: joint angles to the world transform of every joint frame.
+//! Forward kinematics: joint angles to the world transform of every joint frame, or of the
+//! frames on the chains to some joints ([`forward_kinematics_subset`]).
 
 use glam::{DAffine3, DMat3, DVec3};
 
@@ -64,6 +65,99 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
     Ok(())
 }
 
+/// Forward kinematics of some joints only: fills `data.world_from_joint[i]` (and
+/// `data.joint_sin[i]`, `data.joint_cos[i]`) for every joint `i` in `joints`, with the same
+/// products as [`forward_kinematics`] and hence the same values, bit for bit. The other
+/// entries are left as they were. Allocates nothing.
+///
+/// Preconditions: `joints` is in topological order (strictly increasing) and closed under
+/// parents: every ancestor of a listed joint is listed too, as [`chains_to`] builds it.
+/// A listed joint whose parent is not listed is composed with whatever transform the parent's
+/// entry holds (checked in debug builds only).
+///
+/// Errors ([`SkeletonError::DimensionMismatch`]): `q` is not of length `nv`, `joints` names a
+/// joint `>= nv` or is not strictly increasing.
+pub fn forward_kinematics_subset(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    joints: &[usize],
+) -> Result<(), SkeletonError> {
+    check_len("q", q, model.nv())?;
+    let n = model.nv();
+    let mut next = 0;
+    for &i in joints {
+        if i >= n {
+            return Err(SkeletonError::DimensionMismatch {
+                what: "joints entry (must be < nv)",
+                got: i,
+                expected: n,
+            });
+        }
+        if i < next {
+            return Err(SkeletonError::DimensionMismatch {
+                what: "joints entry (must be strictly increasing: at least the expected)",
+                got: i,
+                expected: next,
+            });
+        }
+        next = i + 1;
+    }
+    let (parents, fixed, kinds) = (
+        &model.parents[..n],
+        &model.parent_from_joint_zero[..n],
+        &model.kinds[..n],
+    );
+    let (sin, cos) = (&mut data.joint_sin[..n], &mut data.joint_cos[..n]);
+    let w = &mut data.world_from_joint[..n];
+    for (k, &i) in joints.iter().enumerate() {
+        let p = parents[i];
+        debug_assert!(
+            p == NO_PARENT || joints[..k].binary_search(&p).is_ok(),
+            "joint {i}'s parent {p} is not listed before it"
+        );
+        (sin[i], cos[i]) = crate::fastmath::sin_cos(q[i]);
+        let base = if p == NO_PARENT {
+            fixed[i]
+        } else {
+            w[p] * fixed[i]
+        };
+        w[i] = match kinds[i] {
+            JointKind::Revolute => rotate_z(base, sin[i], cos[i]),
+            JointKind::Prismatic => apply_joint_motion(base, JointKind::Prismatic, q[i]),
+        };
+    }
+    Ok(())
+}
+
+/// The joints on the chains from the roots to `ends` (every ancestor-or-self of each), in
+/// topological order: the joint list of [`forward_kinematics_subset`] that computes the frames
+/// of `ends`. Set-up code (allocates).
+///
+/// Errors: an end is not a joint of `model`.
+pub fn chains_to(
+    model: &Model,
+    ends: impl IntoIterator<Item = usize>,
+) -> Result<Vec<usize>, SkeletonError> {
+    let n = model.nv();
+    let mut mark = vec![false; n];
+    for j in ends {
+        if j >= n {
+            return Err(SkeletonError::DimensionMismatch {
+                what: "chain end joint index (must be < nv)",
+                got: j,
+                expected: n,
+            });
+        }
+        let mut k = j;
+        while k != NO_PARENT && !mark[k] {
+            mark[k] = true;
+            k = model.parents[k];
+        }
+    }
+    Ok((0..n).filter(|&j| mark[j]).collect())
+}
+
 /// `frame * Rz(q)` given `sin q` and `cos q`.
 #[inline(always)]
 fn rotate_z(frame: DAffine3, s: f64, c: f64) -> DAffine3 {
@@ -73,21 +167,6 @@ fn rotate_z(frame: DAffine3, s: f64, c: f64) -> DAffine3 {
         matrix3: DMat3::from_cols(x * c + y * s, y * c - x * s, frame.matrix3.z_axis),
         translation: frame.translation,
     }
-}
-
-/// World transforms for posture `q`, allocated (for set-up code, not the per-frame path).
-pub(crate) fn world_transforms(model: &Model, q: &[f64]) -> Vec<DAffine3> {
-    let mut w: Vec<DAffine3> = Vec::with_capacity(model.nv());
-    for i in 0..model.nv() {
-        let p = model.parents[i];
-        let base = if p == NO_PARENT {
-            model.parent_from_joint_zero[i]
-        } else {
-            w[p] * model.parent_from_joint_zero[i]
-        };
-        w.push(apply_joint_motion(base, model.kinds[i], q[i]));
-    }
-    w
 }
 
 /// World position of a point given in joint `joint`'s frame (after forward kinematics).

@@ -3,7 +3,9 @@
 //! Set-up code (it allocates): the grasp problem solves on the hand's DOF of the full body,
 //! [`crate::sample_models::upper_body_21`] is the body reduced to the founding paper's 21 DOF.
 
+use crate::data::Data;
 use crate::error::SkeletonError;
+use crate::kinematics::forward_kinematics;
 use crate::model::{Body, Joint, Model, ModelBuilder, NO_PARENT};
 
 /// A reduced model of `model` that keeps only the named DOF; every other DOF is locked at the
@@ -39,7 +41,9 @@ pub fn reduced_model(
             *qi = 0.0;
         }
     }
-    let world = crate::kinematics::world_transforms(model, &q);
+    let mut data = Data::new(model);
+    forward_kinematics(model, &mut data, &q)?;
+    let world = data.world_from_joint;
     // Nearest kept ancestor-or-self of every joint.
     let mut owner = vec![NO_PARENT; model.nv()];
     for i in 0..model.nv() {

@@ -3,7 +3,9 @@
 use glam::DVec3;
 use skeleton::com::{center_of_mass, com_jacobian, potential_energy, potential_energy_gradient};
 use skeleton::jacobian::{frame_angular_jacobian, point_jacobian};
-use skeleton::kinematics::{body_point_in_world, forward_kinematics};
+use skeleton::kinematics::{
+    body_point_in_world, chains_to, forward_kinematics, forward_kinematics_subset,
+};
 use skeleton::sample_models::{Lcg, human_p50m, planar_arm, random_tree, upper_body_21};
 use skeleton::{Data, Model, Preset};
 
@@ -280,4 +282,61 @@ fn anatomical_signs() {
         e0.y > 0.01,
         "axial rotation turns the head to the left: {e0}"
     );
+}
+
+#[test]
+fn the_subset_kinematics_equals_the_full_one_on_its_joints() {
+    let mut rng = Lcg::new(23);
+    for m in models() {
+        let n = m.nv();
+        let (mut full, mut part) = (Data::new(&m), Data::new(&m));
+        for trial in 0..6 {
+            let q = random_posture(&m, &mut rng);
+            // A few chain ends, the last trials with every joint or none.
+            let ends: Vec<usize> = match trial {
+                4 => (0..n).collect(),
+                5 => Vec::new(),
+                _ => (0..1 + trial)
+                    .map(|_| ((rng.next_f64() * n as f64) as usize).min(n - 1))
+                    .collect(),
+            };
+            let joints = chains_to(&m, ends.iter().copied()).expect("chains");
+            assert!(joints.windows(2).all(|w| w[0] < w[1]));
+            for &e in &ends {
+                assert!(joints.contains(&e));
+                let p = m.parents[e];
+                assert!(p == skeleton::model::NO_PARENT || joints.contains(&p));
+            }
+            forward_kinematics(&m, &mut full, &q).expect("fk");
+            // Stale entries elsewhere: the subset writes only its joints.
+            part.world_from_joint.fill(glam::DAffine3::ZERO);
+            forward_kinematics_subset(&m, &mut part, &q, &joints).expect("subset fk");
+            for i in 0..n {
+                if joints.contains(&i) {
+                    assert_eq!(
+                        part.world_from_joint[i], full.world_from_joint[i],
+                        "joint {i}"
+                    );
+                    assert_eq!(part.joint_sin[i], full.joint_sin[i]);
+                    assert_eq!(part.joint_cos[i], full.joint_cos[i]);
+                } else {
+                    assert_eq!(part.world_from_joint[i], glam::DAffine3::ZERO, "joint {i}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_subset_kinematics_rejects_bad_joint_lists() {
+    let m = planar_arm(3, 0.3, 1.0);
+    let mut d = Data::new(&m);
+    let q = m.zero_posture();
+    assert!(forward_kinematics_subset(&m, &mut d, &q, &[0, 1, 3]).is_err());
+    assert!(forward_kinematics_subset(&m, &mut d, &q, &[0, 2, 1]).is_err());
+    assert!(forward_kinematics_subset(&m, &mut d, &q, &[0, 0]).is_err());
+    assert!(forward_kinematics_subset(&m, &mut d, &q[..2], &[0]).is_err());
+    assert!(forward_kinematics_subset(&m, &mut d, &q, &[0, 1, 2]).is_ok());
+    assert!(chains_to(&m, [3]).is_err());
+    assert_eq!(chains_to(&m, [2]).expect("chain"), vec![0, 1, 2]);
 }
