@@ -460,6 +460,17 @@ pub fn translated(o: &Obstacle, by: DVec3) -> Obstacle {
             b: *b + by,
             radius: *radius,
         },
+        Obstacle::Cylinder {
+            center,
+            axis,
+            radius,
+            height,
+        } => Obstacle::Cylinder {
+            center: *center + by,
+            axis: *axis,
+            radius: *radius,
+            height: *height,
+        },
         Obstacle::Mesh(m) => Obstacle::Mesh(TriMesh {
             vertices: m.vertices.iter().map(|v| *v + by).collect(),
             triangles: m.triangles.clone(),

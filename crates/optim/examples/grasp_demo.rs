@@ -2,7 +2,8 @@
 //! male right hands and prints each digit's residuals:
 //! `cargo run -p optim --release --example grasp_demo -- 40 power`.
 
-use optim::grasp::{GraspKind, GraspObject, GraspSpec, solve_grasp};
+use optim::geometry::Obstacle;
+use optim::grasp::{GraspKind, GraspSpec, handle_across_palm, solve_grasp};
 use skeleton::Preset;
 use skeleton::body::build_body;
 
@@ -20,13 +21,10 @@ fn main() {
             continue;
         };
         let object = match kind {
-            GraspKind::Power => GraspObject::handle_across_palm(
-                optim::grasp::Side::Right,
-                diameter_mm / 1000.0,
-                0.12,
-                0.02,
-            ),
-            _ => GraspObject::Sphere {
+            GraspKind::Power => {
+                handle_across_palm(optim::grasp::Side::Right, diameter_mm / 1000.0, 0.12, 0.02)
+            }
+            _ => Obstacle::Sphere {
                 center: glam::DVec3::new(0.0, 0.09, 0.035),
                 radius: diameter_mm / 2000.0,
             },

@@ -1,10 +1,12 @@
 //! Signed distances from a point to the obstacle shapes of the environment, with the unit
 //! direction in which the distance grows fastest (its gradient with respect to the point).
+//! The same shapes are the objects a grasp closes around ([`crate::grasp`]).
 
-use glam::{DMat3, DVec3};
+use glam::{DAffine3, DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
-/// An obstacle of the environment, in the world frame. In JSON a misspelt field is an error.
+/// An obstacle of the environment, in the world frame (or an object to grasp, in the frame its
+/// [`crate::grasp::GraspSpec`] names). In JSON a misspelt field is an error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Obstacle {
@@ -33,6 +35,17 @@ pub enum Obstacle {
         b: DVec3,
         /// Radius (m).
         radius: f64,
+    },
+    /// A solid circular cylinder with flat ends (a joystick handle).
+    Cylinder {
+        /// Centre (m).
+        center: DVec3,
+        /// Axis direction (normalised on use).
+        axis: DVec3,
+        /// Radius (m).
+        radius: f64,
+        /// Length along the axis (m).
+        height: f64,
     },
     /// A closed triangle mesh (outward-facing counter-clockwise triangles).
     Mesh(TriMesh),
@@ -150,7 +163,132 @@ pub fn signed_distance(obstacle: &Obstacle, p: DVec3) -> (f64, DVec3) {
             };
             (l - radius, n)
         }
+        Obstacle::Cylinder {
+            center,
+            axis,
+            radius,
+            height,
+        } => cylinder_signed_distance(*center, axis.normalize(), *radius, 0.5 * height, p),
         Obstacle::Mesh(mesh) => mesh_signed_distance(mesh, p),
+    }
+}
+
+impl Obstacle {
+    /// Signed distance from `p` (negative inside) and its gradient, the unit outward direction:
+    /// [`signed_distance`].
+    pub fn signed_distance(&self, p: DVec3) -> (f64, DVec3) {
+        signed_distance(self, p)
+    }
+
+    /// The shape's centre: of the ball, box or cylinder, the middle of a capsule's axis, the
+    /// centre of a mesh's bounds.
+    pub fn center(&self) -> DVec3 {
+        match self {
+            Obstacle::Sphere { center, .. }
+            | Obstacle::Box { center, .. }
+            | Obstacle::Cylinder { center, .. } => *center,
+            Obstacle::Capsule { a, b, .. } => 0.5 * (*a + *b),
+            Obstacle::Mesh(m) => 0.5 * (m.bounds.0 + m.bounds.1),
+        }
+    }
+
+    /// The unit axis of a cylinder or of a capsule with distinct ends (a grasp measures thumb
+    /// opposition perpendicular to it); `None` for the other shapes.
+    pub fn axis(&self) -> Option<DVec3> {
+        match self {
+            Obstacle::Cylinder { axis, .. } => Some(axis.normalize()),
+            Obstacle::Capsule { a, b, .. } => (*b - *a).try_normalize(),
+            _ => None,
+        }
+    }
+
+    /// A length scale of the shape (m), at least 1 mm: the radius, or half the smallest box or
+    /// bounds extent.
+    pub fn size_m(&self) -> f64 {
+        match self {
+            Obstacle::Cylinder { radius, .. }
+            | Obstacle::Sphere { radius, .. }
+            | Obstacle::Capsule { radius, .. } => *radius,
+            Obstacle::Box { half_extents, .. } => half_extents.min_element(),
+            Obstacle::Mesh(m) => 0.5 * (m.bounds.1 - m.bounds.0).min_element(),
+        }
+        .max(1e-3)
+    }
+
+    /// The shape moved by the rigid transform `to` (rotation and translation; a mesh's
+    /// vertices are transformed and its bounds recomputed).
+    pub fn transformed(&self, to: &DAffine3) -> Obstacle {
+        let r = to.matrix3;
+        match self {
+            Obstacle::Sphere { center, radius } => Obstacle::Sphere {
+                center: to.transform_point3(*center),
+                radius: *radius,
+            },
+            Obstacle::Box {
+                center,
+                half_extents,
+                rotation,
+            } => Obstacle::Box {
+                center: to.transform_point3(*center),
+                half_extents: *half_extents,
+                rotation: r * *rotation,
+            },
+            Obstacle::Capsule { a, b, radius } => Obstacle::Capsule {
+                a: to.transform_point3(*a),
+                b: to.transform_point3(*b),
+                radius: *radius,
+            },
+            Obstacle::Cylinder {
+                center,
+                axis,
+                radius,
+                height,
+            } => Obstacle::Cylinder {
+                center: to.transform_point3(*center),
+                axis: r * *axis,
+                radius: *radius,
+                height: *height,
+            },
+            Obstacle::Mesh(m) => {
+                let v = m.vertices.iter().map(|p| to.transform_point3(*p)).collect();
+                match TriMesh::new(v, m.triangles.clone()) {
+                    Some(t) => Obstacle::Mesh(t),
+                    None => Obstacle::Mesh(m.clone()),
+                }
+            }
+        }
+    }
+}
+
+/// Signed distance to the solid cylinder of unit axis `a`, centre `c`, radius `radius` and
+/// half length `half`, with its gradient: the distance to the side, to a flat end, or (past
+/// the rim) to the rim circle.
+pub fn cylinder_signed_distance(
+    c: DVec3,
+    a: DVec3,
+    radius: f64,
+    half: f64,
+    p: DVec3,
+) -> (f64, DVec3) {
+    let v = p - c;
+    let h = v.dot(a);
+    let w = v - a * h;
+    let rho = w.length();
+    let n_r = if rho > 1e-12 {
+        w / rho
+    } else {
+        a.any_orthonormal_vector()
+    };
+    let s_z = if h >= 0.0 { 1.0 } else { -1.0 };
+    let dr = rho - radius;
+    let dz = h.abs() - half;
+    if dr > 0.0 && dz > 0.0 {
+        let d = (dr * dr + dz * dz).sqrt();
+        (d, (n_r * dr + a * (s_z * dz)) / d)
+    } else if dr > dz {
+        (dr, n_r)
+    } else {
+        (dz, a * s_z)
     }
 }
 

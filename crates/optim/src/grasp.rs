@@ -8,7 +8,7 @@
 //!
 //! - **contact** (equalities): each contact digit's pad, a sphere of the digit's radius at the
 //!   end of its distal phalanx, touches the object: `d(p_pad) - r = 0`, with `d` the signed
-//!   distance to the object's surface ([`GraspObject::signed_distance`]); in a power grasp the
+//!   distance to the object's surface ([`Obstacle::signed_distance`]); in a power grasp the
 //!   palm point touches it too, `d(p_palm) = 0`, when the wrist can move (with the hand alone
 //!   the object is placed against the palm);
 //! - **no penetration** (inequalities): every other sphere of the phalanges stays outside,
@@ -47,7 +47,7 @@ use skeleton::model::NO_PARENT;
 use skeleton::reduce::reduced_model;
 use skeleton::{Data, JointKind, Model, SkeletonError};
 
-use crate::geometry::{Obstacle, TriMesh, signed_distance};
+use crate::geometry::{Obstacle, TriMesh};
 use crate::measures;
 use crate::sqp::{NlpProblem, SolveReport, SqpOptions, SqpSolver, SqpStart, SqpStatus};
 
@@ -92,268 +92,101 @@ pub enum Mobility {
     Arm,
 }
 
-/// The object to grasp, in the frame given by [`GraspSpec::frame`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "shape", rename_all = "snake_case")]
-pub enum GraspObject {
-    /// A solid circular cylinder with flat ends (a joystick handle).
-    Cylinder {
-        /// Centre (m).
-        center: DVec3,
-        /// Axis direction (normalised on use).
-        axis: DVec3,
-        /// Radius (m).
-        radius: f64,
-        /// Length along the axis (m).
-        height: f64,
-    },
-    /// A ball.
-    Sphere {
-        /// Centre (m).
-        center: DVec3,
-        /// Radius (m).
-        radius: f64,
-    },
-    /// An oriented box.
-    Box {
-        /// Centre (m).
-        center: DVec3,
-        /// Half extents along the box's axes (m).
-        half_extents: DVec3,
-        /// Rotation from the box frame (columns: the box axes).
-        #[serde(default = "identity")]
-        rotation: DMat3,
-    },
-    /// A closed triangle mesh (counter-clockwise outward triangles), e.g. from an OBJ file.
-    Mesh(TriMesh),
-}
+/// The object to grasp, in the frame given by [`GraspSpec::frame`]: any obstacle shape (a
+/// cylinder, ball, box, capsule or closed mesh), with its signed distance and gradient.
+pub type GraspObject = Obstacle;
 
 fn identity() -> DMat3 {
     DMat3::IDENTITY
 }
 
-impl GraspObject {
-    /// A cylinder of `diameter_m` and `height_m` lying across the palm and touching the palm
-    /// point (in the palm frame, [`ObjectFrame::Palm`]): the usual set-up of a power grasp of a
-    /// handle.
-    pub fn cylinder_across_palm(diameter_m: f64, height_m: f64) -> GraspObject {
-        GraspObject::Cylinder {
-            center: DVec3::new(0.0, 0.0, 0.5 * diameter_m),
-            axis: DVec3::X,
-            radius: 0.5 * diameter_m,
-            height: height_m,
-        }
-    }
-
-    /// A handle (cylinder) of `diameter_m` and `height_m` across the palm of `side`, in the
-    /// palm frame ([`ObjectFrame::Palm`]): it touches the palm point, and its radial end (the
-    /// top of a joystick held with the thumb up) lies `top_radial_m` radially from it, so
-    /// that the thumb can rest on the end. `top_radial_m = height_m / 2` centres it on the
-    /// palm point.
-    pub fn handle_across_palm(
-        side: Side,
-        diameter_m: f64,
-        height_m: f64,
-        top_radial_m: f64,
-    ) -> GraspObject {
-        // The palm frame's x (distal x palmar) is radial on the right hand, ulnar on the left.
-        let radial = match side {
-            Side::Right => 1.0,
-            Side::Left => -1.0,
-        };
-        GraspObject::Cylinder {
-            center: DVec3::new(
-                radial * (top_radial_m - 0.5 * height_m),
-                0.0,
-                0.5 * diameter_m,
-            ),
-            axis: DVec3::X,
-            radius: 0.5 * diameter_m,
-            height: height_m,
-        }
-    }
-
-    /// Checks sizes and finiteness.
-    pub fn validate(&self) -> Result<(), GraspError> {
-        let bad = |w: &str| Err(GraspError::Invalid(w.to_owned()));
-        match self {
-            GraspObject::Cylinder {
-                center,
-                axis,
-                radius,
-                height,
-            } => {
-                if !center.is_finite() || !axis.is_finite() || axis.length() < 1e-9 {
-                    return bad("cylinder centre and axis must be finite, the axis nonzero");
-                }
-                if !(radius.is_finite() && *radius > 0.0 && height.is_finite() && *height > 0.0) {
-                    return bad("cylinder radius and height must be positive");
-                }
-            }
-            GraspObject::Sphere { center, radius } => {
-                if !(center.is_finite() && radius.is_finite() && *radius > 0.0) {
-                    return bad("sphere centre must be finite and its radius positive");
-                }
-            }
-            GraspObject::Box {
-                center,
-                half_extents,
-                rotation,
-            } => {
-                if !(center.is_finite()
-                    && rotation.is_finite()
-                    && half_extents.is_finite()
-                    && half_extents.min_element() > 0.0)
-                {
-                    return bad("box centre, rotation and half extents must be finite, positive");
-                }
-            }
-            GraspObject::Mesh(m) => {
-                if m.triangles.is_empty() {
-                    return bad("mesh has no triangles");
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// The object moved by the rigid transform `to` (rotation and translation; a mesh's
-    /// vertices are transformed).
-    pub fn transformed(&self, to: &DAffine3) -> GraspObject {
-        let r = to.matrix3;
-        match self {
-            GraspObject::Cylinder {
-                center,
-                axis,
-                radius,
-                height,
-            } => GraspObject::Cylinder {
-                center: to.transform_point3(*center),
-                axis: r * *axis,
-                radius: *radius,
-                height: *height,
-            },
-            GraspObject::Sphere { center, radius } => GraspObject::Sphere {
-                center: to.transform_point3(*center),
-                radius: *radius,
-            },
-            GraspObject::Box {
-                center,
-                half_extents,
-                rotation,
-            } => GraspObject::Box {
-                center: to.transform_point3(*center),
-                half_extents: *half_extents,
-                rotation: r * *rotation,
-            },
-            GraspObject::Mesh(m) => {
-                let v = m.vertices.iter().map(|p| to.transform_point3(*p)).collect();
-                match TriMesh::new(v, m.triangles.clone()) {
-                    Some(t) => GraspObject::Mesh(t),
-                    None => GraspObject::Mesh(m.clone()),
-                }
-            }
-        }
-    }
-
-    /// Signed distance from `p` to the surface (negative inside) and its gradient, the unit
-    /// outward direction.
-    pub fn signed_distance(&self, p: DVec3) -> (f64, DVec3) {
-        match self {
-            GraspObject::Cylinder {
-                center,
-                axis,
-                radius,
-                height,
-            } => cylinder_signed_distance(*center, axis.normalize(), *radius, 0.5 * height, p),
-            GraspObject::Sphere { center, radius } => signed_distance(
-                &Obstacle::Sphere {
-                    center: *center,
-                    radius: *radius,
-                },
-                p,
-            ),
-            GraspObject::Box {
-                center,
-                half_extents,
-                rotation,
-            } => signed_distance(
-                &Obstacle::Box {
-                    center: *center,
-                    half_extents: *half_extents,
-                    rotation: *rotation,
-                },
-                p,
-            ),
-            GraspObject::Mesh(m) => mesh_distance(m, p),
-        }
-    }
-
-    /// The object's centre: of the cylinder, ball or box; the centre of a mesh's bounds.
-    pub fn center(&self) -> DVec3 {
-        match self {
-            GraspObject::Cylinder { center, .. }
-            | GraspObject::Sphere { center, .. }
-            | GraspObject::Box { center, .. } => *center,
-            GraspObject::Mesh(m) => 0.5 * (m.bounds.0 + m.bounds.1),
-        }
-    }
-
-    /// The unit axis of a cylinder (opposition is measured perpendicular to it).
-    pub fn axis(&self) -> Option<DVec3> {
-        match self {
-            GraspObject::Cylinder { axis, .. } => Some(axis.normalize()),
-            _ => None,
-        }
-    }
-
-    /// A length scale of the object (m): the radius, or half the smallest box or bounds extent.
-    pub fn size_m(&self) -> f64 {
-        match self {
-            GraspObject::Cylinder { radius, .. } | GraspObject::Sphere { radius, .. } => *radius,
-            GraspObject::Box { half_extents, .. } => half_extents.min_element(),
-            GraspObject::Mesh(m) => 0.5 * (m.bounds.1 - m.bounds.0).min_element(),
-        }
-        .max(1e-3)
+/// A cylinder of `diameter_m` and `height_m` lying across the palm and touching the palm
+/// point (in the palm frame, [`ObjectFrame::Palm`]): the usual set-up of a power grasp of a
+/// handle.
+pub fn cylinder_across_palm(diameter_m: f64, height_m: f64) -> Obstacle {
+    Obstacle::Cylinder {
+        center: DVec3::new(0.0, 0.0, 0.5 * diameter_m),
+        axis: DVec3::X,
+        radius: 0.5 * diameter_m,
+        height: height_m,
     }
 }
 
-/// Signed distance to the solid cylinder of unit axis `a`, centre `c`, radius `radius` and
-/// half length `half`, with its gradient: the distance to the side, to a flat end, or (past
-/// the rim) to the rim circle.
-pub fn cylinder_signed_distance(
-    c: DVec3,
-    a: DVec3,
-    radius: f64,
-    half: f64,
-    p: DVec3,
-) -> (f64, DVec3) {
-    let v = p - c;
-    let h = v.dot(a);
-    let w = v - a * h;
-    let rho = w.length();
-    let n_r = if rho > 1e-12 {
-        w / rho
-    } else {
-        a.any_orthonormal_vector()
+/// A handle (cylinder) of `diameter_m` and `height_m` across the palm of `side`, in the
+/// palm frame ([`ObjectFrame::Palm`]): it touches the palm point, and its radial end (the
+/// top of a joystick held with the thumb up) lies `top_radial_m` radially from it, so
+/// that the thumb can rest on the end. `top_radial_m = height_m / 2` centres it on the
+/// palm point.
+pub fn handle_across_palm(
+    side: Side,
+    diameter_m: f64,
+    height_m: f64,
+    top_radial_m: f64,
+) -> Obstacle {
+    // The palm frame's x (distal x palmar) is radial on the right hand, ulnar on the left.
+    let radial = match side {
+        Side::Right => 1.0,
+        Side::Left => -1.0,
     };
-    let s_z = if h >= 0.0 { 1.0 } else { -1.0 };
-    let dr = rho - radius;
-    let dz = h.abs() - half;
-    if dr > 0.0 && dz > 0.0 {
-        let d = (dr * dr + dz * dz).sqrt();
-        (d, (n_r * dr + a * (s_z * dz)) / d)
-    } else if dr > dz {
-        (dr, n_r)
-    } else {
-        (dz, a * s_z)
+    Obstacle::Cylinder {
+        center: DVec3::new(
+            radial * (top_radial_m - 0.5 * height_m),
+            0.0,
+            0.5 * diameter_m,
+        ),
+        axis: DVec3::X,
+        radius: 0.5 * diameter_m,
+        height: height_m,
     }
 }
 
-/// Signed distance to a closed mesh: the distance to the nearest triangle, negative when `p`
-/// lies behind that triangle's plane ([`crate::geometry`]'s rule), with the gradient.
-fn mesh_distance(m: &TriMesh, p: DVec3) -> (f64, DVec3) {
-    crate::geometry::mesh_signed_distance(m, p)
+/// Checks the object's sizes and finiteness.
+fn validate_object(object: &Obstacle) -> Result<(), GraspError> {
+    let bad = |w: &str| Err(GraspError::Invalid(w.to_owned()));
+    match object {
+        Obstacle::Cylinder {
+            center,
+            axis,
+            radius,
+            height,
+        } => {
+            if !center.is_finite() || !axis.is_finite() || axis.length() < 1e-9 {
+                return bad("cylinder centre and axis must be finite, the axis nonzero");
+            }
+            if !(radius.is_finite() && *radius > 0.0 && height.is_finite() && *height > 0.0) {
+                return bad("cylinder radius and height must be positive");
+            }
+        }
+        Obstacle::Sphere { center, radius } => {
+            if !(center.is_finite() && radius.is_finite() && *radius > 0.0) {
+                return bad("sphere centre must be finite and its radius positive");
+            }
+        }
+        Obstacle::Box {
+            center,
+            half_extents,
+            rotation,
+        } => {
+            if !(center.is_finite()
+                && rotation.is_finite()
+                && half_extents.is_finite()
+                && half_extents.min_element() > 0.0)
+            {
+                return bad("box centre, rotation and half extents must be finite, positive");
+            }
+        }
+        Obstacle::Capsule { a, b, radius } => {
+            if !(a.is_finite() && b.is_finite() && radius.is_finite() && *radius > 0.0) {
+                return bad("capsule ends must be finite and its radius positive");
+            }
+        }
+        Obstacle::Mesh(m) => {
+            if m.triangles.is_empty() {
+                return bad("mesh has no triangles");
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The frame [`GraspSpec::object`] is given in.
@@ -429,7 +262,7 @@ pub struct GraspSpec {
     /// Power, pinch or tripod.
     pub kind: GraspKind,
     /// The object, in `frame`.
-    pub object: GraspObject,
+    pub object: Obstacle,
     /// The frame of `object`.
     pub frame: ObjectFrame,
     /// Which DOF move.
@@ -454,7 +287,7 @@ impl Default for GraspSpec {
         Self {
             side: Side::Right,
             kind: GraspKind::Power,
-            object: GraspObject::handle_across_palm(Side::Right, 0.04, 0.12, 0.02),
+            object: handle_across_palm(Side::Right, 0.04, 0.12, 0.02),
             frame: ObjectFrame::Palm,
             mobility: Mobility::Hand,
             couple_dip: None,
@@ -547,7 +380,7 @@ pub struct GraspProblem {
     /// Its buffers.
     pub data: Data,
     /// The object in the world.
-    pub object: GraspObject,
+    pub object: Obstacle,
     /// The palm frame at the initial posture.
     pub palm: PalmFrame,
     /// The finger spheres (pads are the last sphere of each digit: `pads[d]`).
@@ -577,7 +410,7 @@ impl GraspProblem {
     /// Sets up the grasp of `spec` for the full body `model` starting at the full posture
     /// `q0` (length `model.nv()`).
     pub fn new(model: &Model, spec: &GraspSpec, q0: &[f64]) -> Result<GraspProblem, GraspError> {
-        spec.object.validate()?;
+        validate_object(&spec.object)?;
         if q0.len() != model.nv() || q0.iter().any(|v| !v.is_finite()) {
             return Err(GraspError::Invalid(format!(
                 "initial posture needs {} finite values, got {}",
@@ -1309,7 +1142,7 @@ pub fn open_hand(model: &Model, side: Side, q: &[f64]) -> Result<Vec<f64>, Grasp
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "shape", rename_all = "snake_case")]
 pub enum StudyObject {
-    /// A handle across the palm ([`GraspObject::handle_across_palm`]), in the palm frame.
+    /// A handle across the palm ([`handle_across_palm`]), in the palm frame.
     Handle {
         /// Diameter (m).
         diameter_m: f64,
@@ -1318,7 +1151,7 @@ pub enum StudyObject {
         /// How far the radial end lies radially from the palm point (m).
         top_radial_m: f64,
     },
-    /// A cylinder ([`GraspObject::Cylinder`]).
+    /// A cylinder ([`Obstacle::Cylinder`]).
     Cylinder {
         /// Centre (m).
         center: DVec3,
@@ -1410,7 +1243,7 @@ impl GraspStudy {
                 height_m,
                 top_radial_m,
             } => (
-                GraspObject::handle_across_palm(self.side, *diameter_m, *height_m, *top_radial_m),
+                handle_across_palm(self.side, *diameter_m, *height_m, *top_radial_m),
                 ObjectFrame::Palm,
             ),
             StudyObject::Cylinder {
@@ -1419,7 +1252,7 @@ impl GraspStudy {
                 radius,
                 height,
             } => (
-                GraspObject::Cylinder {
+                Obstacle::Cylinder {
                     center: *center,
                     axis: *axis,
                     radius: *radius,
@@ -1428,7 +1261,7 @@ impl GraspStudy {
                 self.frame,
             ),
             StudyObject::Sphere { center, radius } => (
-                GraspObject::Sphere {
+                Obstacle::Sphere {
                     center: *center,
                     radius: *radius,
                 },
@@ -1439,7 +1272,7 @@ impl GraspStudy {
                 half_extents,
                 rotation,
             } => (
-                GraspObject::Box {
+                Obstacle::Box {
                     center: *center,
                     half_extents: *half_extents,
                     rotation: *rotation,
@@ -1460,7 +1293,7 @@ impl GraspStudy {
                 let v = m.vertices.iter().map(|p| *p * *scale + *offset).collect();
                 let t = TriMesh::new(v, m.triangles)
                     .ok_or_else(|| GraspError::Invalid("invalid OBJ mesh".to_owned()))?;
-                (GraspObject::Mesh(t), self.frame)
+                (Obstacle::Mesh(t), self.frame)
             }
         };
         let close_angle_rad = closing_angle(self.friction.unwrap_or(DEFAULT_FRICTION));

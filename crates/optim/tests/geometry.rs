@@ -1,7 +1,7 @@
 //! Obstacle distances: known values, gradients against differences, mesh against box.
 
 use glam::{DMat3, DVec3};
-use optim::geometry::{Obstacle, TriMesh, closest_on_triangle, signed_distance};
+use optim::geometry::{Obstacle, TriMesh, bound_distance, closest_on_triangle, signed_distance};
 use skeleton::sample_models::Lcg;
 
 fn box_mesh(c: DVec3, h: DVec3) -> TriMesh {
@@ -164,5 +164,65 @@ fn a_mesh_knows_inside_from_outside_next_to_its_vertices_and_edges() {
         }
         let (d, _) = optim::geometry::mesh_signed_distance(&mesh, p);
         assert_eq!(d < 0.0, l1 < 1.0, "{p}: signed distance {d}, |p|_1 = {l1}");
+    }
+}
+
+#[test]
+fn cylinder_distances_gradients_and_bounds() {
+    // Axis tilted, not unit length (normalised on use), radius 0.1, length 0.6.
+    let center = DVec3::new(0.2, -0.1, 0.4);
+    let axis = DVec3::new(0.3, 0.4, 1.2);
+    let a = axis.normalize();
+    let c = Obstacle::Cylinder {
+        center,
+        axis,
+        radius: 0.1,
+        height: 0.6,
+    };
+    let u = a.any_orthonormal_vector();
+    // Side, flat end, rim (past both), inside nearer the side, inside nearer an end.
+    let known = [
+        (center + u * 0.35 + a * 0.1, 0.25),
+        (center - a * 0.5 + u * 0.05, 0.2),
+        (center + u * 0.13 + a * 0.34, 0.05),
+        (center + u * 0.08, -0.02),
+        (center + a * 0.29, -0.01),
+    ];
+    for (p, d) in known {
+        assert!((signed_distance(&c, p).0 - d).abs() < 1e-12, "{p}: {d}");
+        assert_eq!(c.signed_distance(p), signed_distance(&c, p));
+        assert!((bound_distance(&c, p) - d.max(0.0)).abs() < 1e-12);
+    }
+    let mut rng = Lcg::new(9);
+    let h = 1e-6;
+    for _ in 0..400 {
+        let p = center
+            + DVec3::new(
+                rng.range(-0.6, 0.6),
+                rng.range(-0.6, 0.6),
+                rng.range(-0.6, 0.6),
+            );
+        let (d, n) = signed_distance(&c, p);
+        assert!((n.length() - 1.0).abs() < 1e-12, "{p}: {n}");
+        let fd = DVec3::new(
+            signed_distance(&c, p + DVec3::X * h).0 - signed_distance(&c, p - DVec3::X * h).0,
+            signed_distance(&c, p + DVec3::Y * h).0 - signed_distance(&c, p - DVec3::Y * h).0,
+            signed_distance(&c, p + DVec3::Z * h).0 - signed_distance(&c, p - DVec3::Z * h).0,
+        ) / (2.0 * h);
+        // Away from the medial surfaces (inside) and the rim the distance is smooth.
+        if d.abs() > 1e-3 && (fd.length() - 1.0).abs() < 1e-4 {
+            assert!((fd - n).length() < 1e-4, "{p}: {fd} vs {n} (d = {d})");
+        }
+        assert!(bound_distance(&c, p) <= d.max(0.0) + 1e-15);
+    }
+    // Moved rigidly, the distances move with it.
+    let to = glam::DAffine3::from_rotation_translation(
+        glam::DQuat::from_axis_angle(DVec3::new(1.0, -1.0, 0.5).normalize(), 0.8),
+        DVec3::new(0.3, 0.1, -0.2),
+    );
+    let moved = c.transformed(&to);
+    assert!(moved.center().distance(to.transform_point3(center)) < 1e-12);
+    for (p, d) in known {
+        assert!((moved.signed_distance(to.transform_point3(p)).0 - d).abs() < 1e-12);
     }
 }

@@ -4,9 +4,10 @@
 
 use glam::DVec3;
 use optim::NlpProblem;
+use optim::geometry::cylinder_signed_distance;
 use optim::grasp::{
-    GraspKind, GraspObject, GraspProblem, GraspSpec, GraspStatus, cylinder_signed_distance,
-    open_hand, solve_grasp, wrap_angle, wrap_angle_gradient,
+    GraspKind, GraspObject, GraspProblem, GraspSpec, GraspStatus, open_hand, solve_grasp,
+    wrap_angle, wrap_angle_gradient,
 };
 use skeleton::body::build_body;
 use skeleton::{Model, Preset};
@@ -232,7 +233,7 @@ fn power_grasp_of_a_40_mm_handle_by_the_small_and_large_hands() {
 fn a_90_mm_handle_is_too_large_for_the_small_hand() {
     let m = body(Preset::P5F);
     let spec = GraspSpec {
-        object: GraspObject::handle_across_palm(optim::grasp::Side::Right, 0.09, 0.12, 0.02),
+        object: optim::grasp::handle_across_palm(optim::grasp::Side::Right, 0.09, 0.12, 0.02),
         ..GraspSpec::default()
     };
     let q0 = open_hand(&m, spec.side, &m.zero_posture()).expect("open");

@@ -7,9 +7,9 @@
 //! and pins, planes, orientations, look-at, objectives, options, frozen DOF, loads, the grasp
 //! study) plus what this module reads itself:
 //! - `obstacles`: the scene's objects ([`SceneObject`]), each drawn and, unless
-//!   `"collide": false`, avoided: boxes, spheres, capsules, inline triangle meshes, and OBJ
-//!   files by reference (`{"shape": "obj", "path": ...}`, relative to the scene file, written
-//!   back as their path). A scene declares its objects: nothing is added to it;
+//!   `"collide": false`, avoided: boxes, spheres, capsules, cylinders, inline triangle meshes,
+//!   and OBJ files by reference (`{"shape": "obj", "path": ...}`, relative to the scene file,
+//!   written back as their path). A scene declares its objects: nothing is added to it;
 //! - `stance`: how the body stands ([`StanceSettings`]; see [`crate::stance`]);
 //! - `camera`, `display` (layers to draw), `app` (the solver the app drags with, its frame
 //!   budget, environment collision);
@@ -145,7 +145,8 @@ struct LegacyAppSettings {
 /// Where an object of the scene comes from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ObjectSource {
-    /// A shape given in the scene file (box, sphere, capsule or an inline triangle mesh).
+    /// A shape given in the scene file (box, sphere, capsule, cylinder or an inline triangle
+    /// mesh).
     Shape,
     /// An OBJ file placed in the world; `resolved` is the file it was read from (the scene
     /// writes the path back relative to its own folder).
@@ -776,6 +777,18 @@ fn check_shape(s: &Obstacle) -> Result<(), String> {
                     .all(|v| v.abs() < 1e-6)
         }
         Obstacle::Capsule { a, b, radius } => point(*a) && point(*b) && size(*radius),
+        Obstacle::Cylinder {
+            center,
+            axis,
+            radius,
+            height,
+        } => {
+            point(*center)
+                && axis.is_finite()
+                && axis.length() > 1e-9
+                && size(*radius)
+                && size(*height)
+        }
         Obstacle::Mesh(m) => m.vertices.iter().all(|v| point(*v)),
     };
     if ok {

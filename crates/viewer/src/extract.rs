@@ -120,6 +120,48 @@ impl TriangleBatch {
         }
     }
 
+    /// Appends a solid cylinder with flat ends: the side between the end centres `a` and `b`
+    /// (smooth normals), and a flat disc at each end.
+    pub fn push_cylinder(&mut self, a: Vec3, b: Vec3, radius: f32, color: [u8; 4]) {
+        let Some(dir) = (b - a).try_normalize() else {
+            return;
+        };
+        let u = dir.any_orthonormal_vector();
+        let v = dir.cross(u);
+        let slices = 24u32;
+        let radial = |k: u32| {
+            let t = std::f32::consts::TAU * k as f32 / slices as f32;
+            u * t.cos() + v * t.sin()
+        };
+        let base = self.base();
+        for k in 0..=slices {
+            let n = radial(k);
+            self.push_vertex(a + n * radius, n, color);
+            self.push_vertex(b + n * radius, n, color);
+        }
+        for k in 0..slices {
+            let i = base + 2 * k;
+            self.indices
+                .extend_from_slice(&[i, i + 2, i + 3, i, i + 3, i + 1]);
+        }
+        // The end discs: a fan from each centre, counter-clockwise seen from outside.
+        for (end, n, top) in [(a, -dir, false), (b, dir, true)] {
+            let c = self.base();
+            self.push_vertex(end, n, color);
+            for k in 0..slices {
+                self.push_vertex(end + radial(k) * radius, n, color);
+            }
+            let rim = |k: u32| c + 1 + k % slices;
+            for k in 0..slices {
+                if top {
+                    self.indices.extend_from_slice(&[c, rim(k), rim(k + 1)]);
+                } else {
+                    self.indices.extend_from_slice(&[c, rim(k + 1), rim(k)]);
+                }
+            }
+        }
+    }
+
     /// Appends an obstacle of the posture problem; returns its bounds (min, max).
     pub fn push_obstacle(&mut self, obstacle: &Obstacle, color: [u8; 4]) -> (Vec3, Vec3) {
         match obstacle {
@@ -142,6 +184,25 @@ impl TriangleBatch {
                 let (a, b, r) = (a.as_vec3(), b.as_vec3(), *radius as f32);
                 self.push_capsule(a, b, r, color);
                 (a.min(b) - Vec3::splat(r), a.max(b) + Vec3::splat(r))
+            }
+            Obstacle::Cylinder {
+                center,
+                axis,
+                radius,
+                height,
+            } => {
+                let dir = axis.try_normalize().unwrap_or(glam::DVec3::Z);
+                let half = dir * (0.5 * height);
+                let (a, b, r) = (
+                    (*center - half).as_vec3(),
+                    (*center + half).as_vec3(),
+                    *radius as f32,
+                );
+                self.push_cylinder(a, b, r, color);
+                // Each end disc reaches r * sqrt(1 - d_i^2) along world axis i.
+                let d = dir.as_vec3();
+                let disc = (Vec3::ONE - d * d).max(Vec3::ZERO).powf(0.5) * r;
+                (a.min(b) - disc, a.max(b) + disc)
             }
             Obstacle::Mesh(mesh) => {
                 for t in &mesh.triangles {
@@ -895,6 +956,12 @@ mod tests {
                 b: glam::DVec3::new(0.5, -0.4, 1.2),
                 radius: 0.05,
             },
+            Obstacle::Cylinder {
+                center: glam::DVec3::new(-0.5, 0.4, 0.8),
+                axis: glam::DVec3::new(1.0, 0.0, 1.0),
+                radius: 0.04,
+                height: 0.3,
+            },
         ];
         s.objects = shapes
             .iter()
@@ -914,6 +981,20 @@ mod tests {
             let p = Vec3::from(v.position);
             assert!(((p - c).length() - diag).abs() < 1e-5);
             assert!(p.cmpge(lo - 1e-5).all() && p.cmple(hi + 1e-5).all());
+        }
+        // The cylinder has flat ends: every vertex lies on its surface, none beyond its
+        // length, and its bounds are tight.
+        let mut t = TriangleBatch::default();
+        let (lo, hi) = t.push_obstacle(&shapes[3], OBSTACLE_COLOR);
+        let (lo_v, hi_v) = t.vertices.iter().fold((Vec3::MAX, Vec3::MIN), |(l, h), v| {
+            (l.min(Vec3::from(v.position)), h.max(Vec3::from(v.position)))
+        });
+        assert!((lo_v - lo).abs().max_element() < 2e-3, "{lo_v} {lo}");
+        assert!((hi_v - hi).abs().max_element() < 2e-3, "{hi_v} {hi}");
+        for v in &t.vertices {
+            let p = Vec3::from(v.position).as_dvec3();
+            let (d, _) = optim::geometry::signed_distance(&shapes[3], p);
+            assert!(d.abs() < 1e-5, "{p}: {d}");
         }
     }
 
@@ -1009,6 +1090,29 @@ mod tests {
         let expected = 0.5 * 1.0 * 2.0 + 4.0 / 3.0 * std::f32::consts::PI;
         assert!(
             vol > 0.8 * expected && vol < 1.001 * expected,
+            "{vol} vs {expected}"
+        );
+    }
+
+    #[test]
+    fn a_cylinder_faces_outwards_and_has_its_volume() {
+        let mut t = TriangleBatch::default();
+        let (a, b, r) = (Vec3::new(0.2, -0.1, 0.3), Vec3::new(0.5, 0.3, 0.9), 0.1);
+        t.push_cylinder(a, b, r, [0; 4]);
+        let v = |i: u32| Vec3::from(t.vertices[i as usize].position);
+        let mut vol = 0.0;
+        for tri in t.indices.chunks_exact(3) {
+            let (p, q, s) = (v(tri[0]), v(tri[1]), v(tri[2]));
+            let n = (q - p).cross(s - p);
+            if n.length() > 1e-9 {
+                let stored = Vec3::from(t.vertices[tri[0] as usize].normal);
+                assert!(n.dot(stored) > 0.0);
+            }
+            vol += p.dot(q.cross(s)) / 6.0;
+        }
+        let expected = std::f32::consts::PI * r * r * (b - a).length();
+        assert!(
+            vol > 0.97 * expected && vol < 1.001 * expected,
             "{vol} vs {expected}"
         );
     }

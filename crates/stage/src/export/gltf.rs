@@ -17,8 +17,8 @@
 //!   skin: every joint node, with inverse bind matrices `(yup_from_zup * world_from_joint_zero)^-1`
 //!   (the avatar is bound in the zero posture). A skinned mesh's node sits at the scene root
 //!   with no transform, as the specification asks (its parents would not move it).
-//! - Obstacles (box, sphere, capsule, triangle mesh) as separate meshes named `obstacle N
-//!   (shape)`, with the obstacle's JSON in the node's `extras`.
+//! - Obstacles (box, sphere, capsule, cylinder, triangle mesh) as separate meshes named
+//!   `obstacle N (shape)`, with the obstacle's JSON in the node's `extras`.
 //! - The scene's `extras`: `{"generator": "mannequin", "format_version": 1, "units": ...,
 //!   "anthropometry": {...}, "dof_names": [...], "posture": {dof: value}, ...}` plus the
 //!   caller's extras (e.g. `measures`, `solve`). Values are exact (f64 JSON), while node

@@ -1,6 +1,7 @@
 //! Triangle meshes of the environment's obstacles (the model's world frame, metres), for
 //! export: boxes with flat faces, spheres and capsules as latitude-longitude surfaces with
-//! smooth normals, triangle meshes flat-shaded.
+//! smooth normals, cylinders as a smooth side between two flat discs, triangle meshes
+//! flat-shaded.
 
 use glam::{DVec3, Vec3};
 use optim::geometry::Obstacle;
@@ -16,7 +17,7 @@ pub struct PropMesh {
     pub indices: Vec<u32>,
 }
 
-/// Longitude segments of spheres and capsules.
+/// Longitude segments of spheres, capsules and cylinders.
 const SEGMENTS: usize = 32;
 /// Latitude bands of a sphere (a capsule has this many, split between its two caps).
 const BANDS: usize = 16;
@@ -33,6 +34,12 @@ pub fn obstacle_mesh(o: &Obstacle) -> Option<PropMesh> {
         Obstacle::Sphere { center, radius } => capsule_mesh(*center, *center, *radius),
         Obstacle::Capsule { a, b, radius } => capsule_mesh(*a, *b, *radius),
         Obstacle::Mesh(mesh) => tri_mesh(&mesh.vertices, &mesh.triangles),
+        Obstacle::Cylinder {
+            center,
+            axis,
+            radius,
+            height,
+        } => cylinder_mesh(*center, *axis, *radius, *height),
     };
     let ok = !m.indices.is_empty()
         && m.positions.iter().all(|p| p.is_finite())
@@ -132,6 +139,61 @@ fn capsule_mesh(a: DVec3, b: DVec3, radius: f64) -> PropMesh {
     m
 }
 
+/// A flat-ended cylinder of `radius` and length `height` along `axis` (normalised) about
+/// `center`: its side with smooth (radial) normals, and a flat disc at each end.
+fn cylinder_mesh(center: DVec3, axis: DVec3, radius: f64, height: f64) -> PropMesh {
+    let mut m = PropMesh::default();
+    let positive = |v: f64| v > 0.0 && v.is_finite();
+    let Some(axis) = axis.try_normalize() else {
+        return m;
+    };
+    if !positive(radius) || !positive(height) {
+        return m;
+    }
+    let u = axis.any_orthonormal_vector();
+    let v = axis.cross(u);
+    let dir = |s: usize| {
+        let lon = std::f64::consts::TAU * s as f64 / SEGMENTS as f64;
+        u * lon.cos() + v * lon.sin()
+    };
+    let (a, b) = (
+        center - axis * (0.5 * height),
+        center + axis * (0.5 * height),
+    );
+    // The side: a ring at each end, the normals radial.
+    for end in [a, b] {
+        for s in 0..SEGMENTS {
+            m.positions.push((end + dir(s) * radius).as_vec3());
+            m.normals.push(dir(s).as_vec3());
+        }
+    }
+    let ring = |r: usize, s: usize| (r * SEGMENTS + s % SEGMENTS) as u32;
+    for s in 0..SEGMENTS {
+        let (p, q, pn, qn) = (ring(0, s), ring(0, s + 1), ring(1, s), ring(1, s + 1));
+        m.indices.extend([p, q, qn, p, qn, pn]);
+    }
+    // The ends: a fan from each disc's centre, the normal along the axis (outward).
+    for (end, n, top) in [(a, -axis, false), (b, axis, true)] {
+        let c = m.positions.len() as u32;
+        m.positions.push(end.as_vec3());
+        m.normals.push(n.as_vec3());
+        for s in 0..SEGMENTS {
+            m.positions.push((end + dir(s) * radius).as_vec3());
+            m.normals.push(n.as_vec3());
+        }
+        let rim = |s: usize| c + 1 + (s % SEGMENTS) as u32;
+        for s in 0..SEGMENTS {
+            // Counter-clockwise seen from outside: decreasing longitude at the bottom end.
+            if top {
+                m.indices.extend([c, rim(s), rim(s + 1)]);
+            } else {
+                m.indices.extend([c, rim(s + 1), rim(s)]);
+            }
+        }
+    }
+    m
+}
+
 fn tri_mesh(vertices: &[DVec3], triangles: &[[u32; 3]]) -> PropMesh {
     let mut m = PropMesh::default();
     for t in triangles {
@@ -196,6 +258,12 @@ mod tests {
             b: DVec3::new(0.4, 0.3, 1.1),
             radius: 0.05,
         });
+        check_surface(&Obstacle::Cylinder {
+            center: DVec3::new(-0.3, 0.2, 0.8),
+            axis: DVec3::new(0.2, -0.5, 1.0),
+            radius: 0.04,
+            height: 0.25,
+        });
         let tet = TriMesh::new(
             vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z],
             vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
@@ -216,5 +284,40 @@ mod tests {
         let flat = TriMesh::new(vec![DVec3::ZERO, DVec3::X, DVec3::X * 2.0], vec![[0, 1, 2]])
             .expect("mesh");
         assert!(obstacle_mesh(&Obstacle::Mesh(flat)).is_none());
+        assert!(
+            obstacle_mesh(&Obstacle::Cylinder {
+                center: DVec3::ZERO,
+                axis: DVec3::Z,
+                radius: 0.05,
+                height: 0.0
+            })
+            .is_none()
+        );
+    }
+
+    #[test]
+    fn a_cylinder_has_flat_ends_of_its_length() {
+        let (axis, height) = (DVec3::new(1.0, 1.0, 0.0).normalize(), 0.3);
+        let m = obstacle_mesh(&Obstacle::Cylinder {
+            center: DVec3::new(0.1, 0.2, 0.3),
+            axis: axis * 2.0,
+            radius: 0.05,
+            height,
+        })
+        .expect("a mesh");
+        let along: Vec<f64> = m
+            .positions
+            .iter()
+            .map(|p| (p.as_dvec3() - DVec3::new(0.1, 0.2, 0.3)).dot(axis))
+            .collect();
+        // Every vertex lies on one of the two end planes (no rounded caps).
+        assert!(along.iter().all(|h| (h.abs() - 0.5 * height).abs() < 1e-6));
+        // The end discs' normals are the axis.
+        let flat = m
+            .normals
+            .iter()
+            .filter(|n| n.as_dvec3().dot(axis).abs() > 0.999)
+            .count();
+        assert_eq!(flat, 2 * (SEGMENTS + 1));
     }
 }

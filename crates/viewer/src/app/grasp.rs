@@ -16,41 +16,6 @@ use stage::Session;
 
 use super::Ctx;
 
-/// The shape the app draws for a grasped object (world frame): a cylinder as a capsule of the
-/// same radius and length, the others as they are.
-pub fn drawn_object(object: &GraspObject) -> Obstacle {
-    match object {
-        GraspObject::Cylinder {
-            center,
-            axis,
-            radius,
-            height,
-        } => {
-            let axis = axis.try_normalize().unwrap_or(glam::DVec3::Z);
-            let half = (0.5 * height - radius).max(0.0);
-            Obstacle::Capsule {
-                a: *center - axis * half,
-                b: *center + axis * half,
-                radius: *radius,
-            }
-        }
-        GraspObject::Sphere { center, radius } => Obstacle::Sphere {
-            center: *center,
-            radius: *radius,
-        },
-        GraspObject::Box {
-            center,
-            half_extents,
-            rotation,
-        } => Obstacle::Box {
-            center: *center,
-            half_extents: *half_extents,
-            rotation: *rotation,
-        },
-        GraspObject::Mesh(m) => Obstacle::Mesh(m.clone()),
-    }
-}
-
 /// The study's grasp spec with its object in the world, placed for the world's current posture
 /// (a palm-frame object sits in the palm as the hand is now). An OBJ object is not supported in
 /// the app (`mannequin grasp` loads it).
@@ -89,6 +54,7 @@ pub fn object_of_obstacle(o: &Obstacle) -> GraspObject {
             height: (*b - *a).length() + 2.0 * radius,
         },
         Obstacle::Mesh(m) => GraspObject::Mesh(m.clone()),
+        Obstacle::Cylinder { .. } => o.clone(),
     }
 }
 
@@ -116,8 +82,8 @@ pub fn grasp_world(
 
 /// Grasps the object of `spec` (in the world frame) with the world's hand: opens the hand,
 /// solves the grasp from the current arm posture and puts the result on the world (the
-/// hand's DOF stay frozen at their new values). Returns the report and the object's drawn
-/// shape; the world is unchanged on error.
+/// hand's DOF stay frozen at their new values). Returns the report and the object (drawn as
+/// it is: a cylinder with its flat ends); the world is unchanged on error.
 pub fn grasp_spec(
     world: &mut Session,
     spec: &GraspSpec,
@@ -132,7 +98,7 @@ pub fn grasp_spec(
     world.update_kinematics().map_err(|e| e.to_string())?;
     world.pin_targets_here();
     world.last_solve = None;
-    Ok((report, drawn_object(&spec.object)))
+    Ok((report, spec.object.clone()))
 }
 
 /// The objects the app offers to grasp: the study's (when the scene has one), then every
@@ -148,6 +114,7 @@ pub fn graspable(world: &Session) -> Vec<(String, Option<Obstacle>)> {
                 Obstacle::Sphere { .. } => "sphere",
                 Obstacle::Box { .. } => "box",
                 Obstacle::Capsule { .. } => "capsule",
+                Obstacle::Cylinder { .. } => "cylinder",
                 Obstacle::Mesh(_) => "mesh",
             };
             let name = match (object.name.is_empty(), object.shapes.len()) {
@@ -379,14 +346,18 @@ mod tests {
                 );
             }
         }
-        let Obstacle::Capsule { a, b, radius } = object else {
-            panic!("a handle is drawn as a capsule: {object:?}");
+        let Obstacle::Cylinder {
+            center: mid,
+            radius,
+            ..
+        } = object
+        else {
+            panic!("a handle is drawn as a cylinder: {object:?}");
         };
         assert!((radius - 0.02).abs() < 1e-12);
         let palm = w.model.point_index("r_palm").expect("palm");
         let p = &w.model.points[palm];
         let palm_at = w.data.world_from_joint[p.joint].transform_point3(p.point_in_joint);
-        let mid = 0.5 * (a + b);
         assert!(
             (mid - palm_at).length() < 0.08,
             "handle {mid} palm {palm_at}"
