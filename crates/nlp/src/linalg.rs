@@ -62,12 +62,6 @@ pub fn norm_inf(v: &[f64]) -> f64 {
     m
 }
 
-/// `true` when every entry of `v` is finite.
-#[inline]
-pub fn all_finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
 /// `y = A x` for a row-major `rows x cols` matrix `a` (`x.len() >= cols`, `y.len() >= rows`).
 pub fn matvec(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
     for (i, yi) in y.iter_mut().enumerate().take(rows) {

@@ -100,18 +100,6 @@ fn identity() -> DMat3 {
     DMat3::IDENTITY
 }
 
-/// A cylinder of `diameter_m` and `height_m` lying across the palm and touching the palm
-/// point (in the palm frame, [`ObjectFrame::Palm`]): the usual set-up of a power grasp of a
-/// handle.
-pub fn cylinder_across_palm(diameter_m: f64, height_m: f64) -> Obstacle {
-    Obstacle::Cylinder {
-        center: DVec3::new(0.0, 0.0, 0.5 * diameter_m),
-        axis: DVec3::X,
-        radius: 0.5 * diameter_m,
-        height: height_m,
-    }
-}
-
 /// A handle (cylinder) of `diameter_m` and `height_m` across the palm of `side`, in the
 /// palm frame ([`ObjectFrame::Palm`]): it touches the palm point, and its radial end (the
 /// top of a joystick held with the thumb up) lies `top_radial_m` radially from it, so

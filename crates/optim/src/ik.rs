@@ -1,14 +1,11 @@
-//! Posture prediction solves: one cold solve of a [`PostureProblem`], the real-time
-//! [`IkSession`] the app re-solves every frame (the founding paper's "advanced IK"), and the
-//! standard damped-least-squares IK it is contrasted with.
+//! Posture prediction solves: one cold solve of a [`PostureProblem`] and the real-time
+//! [`IkSession`] the app re-solves every frame (the founding paper's "advanced IK"; the app's
+//! own damped-least-squares "standard IK" is contrasted with it).
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
-use skeleton::jacobian::point_jacobian;
-use skeleton::kinematics::forward_kinematics;
-use skeleton::{Data, Model};
+use skeleton::Data;
 
-use crate::linalg::{backward_subst_t, cholesky_in_place, forward_subst};
 use crate::posture::{
     HARD_WEIGHT, MeasureValues, PlaneSide, PointRef, PostureConstraint, PostureProblem, Priority,
     RowOwner,
@@ -961,119 +958,4 @@ impl IkSession {
         refresh(&mut self.reduced.problem, &q);
         constraint_residuals(&self.reduced.problem)
     }
-}
-
-/// Options of the standard (damped least squares) IK.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StandardIkOptions {
-    /// Damping `lambda` (m): the step is `J^T (J J^T + lambda^2 I)^-1 e`. Default 0.05.
-    pub damping: f64,
-    /// Iterations per call. Default 20.
-    pub iterations: usize,
-    /// Stop when every target is met within this distance (m). Default 1e-4.
-    pub tolerance_m: f64,
-}
-
-impl Default for StandardIkOptions {
-    fn default() -> Self {
-        Self {
-            damping: 0.05,
-            iterations: 20,
-            tolerance_m: 1e-4,
-        }
-    }
-}
-
-/// Buffers of [`standard_ik`] for a model and a number of targets.
-#[derive(Debug, Clone)]
-pub struct StandardIkScratch {
-    data: Data,
-    jac: Vec<DVec3>,
-    /// Stacked Jacobian, `3k x n` row-major.
-    j: Vec<f64>,
-    /// `J J^T + lambda^2 I`, `3k x 3k`.
-    a: Vec<f64>,
-    e: Vec<f64>,
-}
-
-impl StandardIkScratch {
-    /// Buffers for `model` and up to `targets` targets.
-    pub fn new(model: &Model, targets: usize) -> Self {
-        let (n, m) = (model.nv(), 3 * targets);
-        Self {
-            data: Data::new(model),
-            jac: vec![DVec3::ZERO; n],
-            j: vec![0.0; m * n],
-            a: vec![0.0; m * m],
-            e: vec![0.0; m],
-        }
-    }
-}
-
-/// Standard IK as in animation packages: damped least squares on the stacked point targets,
-/// with no joint ranges and no performance measures (the paper's "standard IK", shown beside
-/// the optimization-based one). Updates `q` in place; returns the largest remaining target
-/// distance (m). DOF listed in `frozen` (true = fixed) do not move.
-pub fn standard_ik(
-    model: &Model,
-    targets: &[(PointRef, DVec3)],
-    frozen: &[bool],
-    q: &mut [f64],
-    options: &StandardIkOptions,
-    s: &mut StandardIkScratch,
-) -> f64 {
-    let n = model.nv();
-    let m = 3 * targets.len();
-    if q.len() != n || s.e.len() < m || s.jac.len() != n {
-        return f64::INFINITY;
-    }
-    let mut worst = f64::INFINITY;
-    for _ in 0..=options.iterations {
-        if forward_kinematics(model, &mut s.data, q).is_err() {
-            return f64::INFINITY;
-        }
-        worst = 0.0;
-        for (t, (p, target)) in targets.iter().enumerate() {
-            let x = point_jacobian(model, &s.data, p.joint, p.point_in_joint, &mut s.jac);
-            let r = *target - x;
-            worst = f64::max(worst, r.length());
-            for k in 0..3 {
-                s.e[3 * t + k] = r[k];
-                for j in 0..n {
-                    s.j[(3 * t + k) * n + j] = if frozen.get(j).copied().unwrap_or(false) {
-                        0.0
-                    } else {
-                        s.jac[j][k]
-                    };
-                }
-            }
-        }
-        if worst <= options.tolerance_m || !worst.is_finite() {
-            break;
-        }
-        // (J J^T + lambda^2 I) y = e, then dq = J^T y.
-        let a = &mut s.a[..m * m];
-        for r in 0..m {
-            for c in 0..=r {
-                let v = crate::linalg::dot(&s.j[r * n..r * n + n], &s.j[c * n..c * n + n]);
-                a[r * m + c] = v;
-                a[c * m + r] = v;
-            }
-            a[r * m + r] += options.damping * options.damping;
-        }
-        if !cholesky_in_place(a, m) {
-            break;
-        }
-        let y = &mut s.e[..m];
-        forward_subst(a, m, m, y);
-        backward_subst_t(a, m, m, y);
-        for j in 0..n {
-            let mut dq = 0.0;
-            for r in 0..m {
-                dq += s.j[r * n + j] * y[r];
-            }
-            q[j] += dq;
-        }
-    }
-    worst
 }

@@ -12,8 +12,7 @@
 //!   documentation: row-major dense matrices, inequalities `>= 0`, outcomes as data, no
 //!   allocation in `solve`.
 //! - [`ik`]: cold posture solves ([`ik::solve_posture`], which also finds the closest
-//!   posture when soft targets are out of reach), the real-time [`ik::IkSession`] and the
-//!   standard damped-least-squares IK.
+//!   posture when soft targets are out of reach) and the real-time [`ik::IkSession`].
 //! - [`grasp`]: grasp prediction on the 25-DOF hand ([`grasp::solve_grasp`]): pad contacts,
 //!   closure and opposition, finger spheres outside the object, on the reduced hand model.
 //! - [`benchmarks`]: the standard cold-solve and per-frame drag workloads, timed by

@@ -84,9 +84,8 @@
 //! # Progress
 //! [`solve_motion`] calls a progress callback after every SQP iteration ([`MotionProgress`]:
 //! iteration, energy, violation, step, time), through [`SqpSolver::solve_with_progress`];
-//! [`solve_motion_cancellable`]'s callback can stop the solve, and [`MotionJob`] runs a solve
-//! on a worker thread that sends the reports over a channel and can be cancelled (for the
-//! app's progress bar and cancel button). A solve ends at the iteration limit and the time
+//! [`solve_motion_cancellable`]'s callback can stop the solve (the app runs it on a worker
+//! thread for its progress bar and cancel button). A solve ends at the iteration limit and the time
 //! budget of its [`SqpOptions`] (`max_iterations`, `time_budget_us`; motion scenes set them
 //! with `max_iterations` and `time_limit_s`) with the best trajectory found.
 
@@ -94,10 +93,6 @@ pub mod bspline;
 pub mod scene;
 
 use std::ops::ControlFlow;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, channel};
-use std::thread::JoinHandle;
 use std::time::Instant;
 
 use glam::DVec3;
@@ -123,9 +118,6 @@ pub enum MotionError {
     /// A value is out of range or inconsistent.
     #[error("invalid motion problem: {0}")]
     Invalid(String),
-    /// The worker thread of a [`MotionJob`] failed.
-    #[error("{0}")]
-    Worker(String),
 }
 
 fn invalid<T>(msg: impl Into<String>) -> Result<T, MotionError> {
@@ -523,7 +515,6 @@ pub struct MotionProblem {
     /// Whether each candidate is constrained; every candidate has a row (`nv + p`) of the
     /// inequalities, constant 1 until it is constrained, so that the dimensions never change.
     active: Vec<bool>,
-    dropped_pairs: usize,
     /// The collision grid: the time grid and its midpoints (the spheres move fast enough
     /// that the time grid alone lets them pass through each other between grid points).
     collision_basis: Vec<BasisAt>,
@@ -758,7 +749,6 @@ impl MotionProblem {
             jac3: vec![DVec3::ZERO; n],
             candidates: Vec::new(),
             active: Vec::new(),
-            dropped_pairs: 0,
             collision_basis: (0..2 * nk - 1)
                 .map(|i| spline.basis(spec.duration_s * i as f64 / (2 * nk - 2).max(1) as f64))
                 .collect(),
@@ -838,11 +828,6 @@ impl MotionProblem {
         Ok(added)
     }
 
-    /// The spec's pairs left out because they touch at an end posture.
-    pub fn dropped_collision_pairs(&self) -> usize {
-        self.dropped_pairs
-    }
-
     /// Keeps the spec's pairs that are apart at both end postures.
     fn select_collision_pairs(&mut self) -> Result<(), MotionError> {
         let ns = self.spec.spheres.len();
@@ -867,7 +852,6 @@ impl MotionProblem {
                 (0..2).all(|e| (ends[e * ns + a] - ends[e * ns + b]).length() >= 1.03 * rr)
             })
             .collect();
-        self.dropped_pairs = self.spec.collision_pairs.len() - self.candidates.len();
         self.active = vec![false; self.candidates.len()];
         self.col_w = vec![0.0; self.collision_basis.len() * self.candidates.len()];
         Ok(())
@@ -1023,12 +1007,6 @@ impl MotionProblem {
     /// Number of design variables, `nv (control_points - 4)` (`- 6` with static ends).
     pub fn n_variables(&self) -> usize {
         self.n * self.nf
-    }
-
-    /// Variable index of control point `c` of joint `j`, if it is free.
-    pub fn variable_index(&self, joint: usize, c: usize) -> Option<usize> {
-        (joint < self.n && (self.tie..self.nc - self.tie).contains(&c))
-            .then(|| joint * self.nf + (c - self.tie))
     }
 
     /// Objective scale: the solver minimises `f_scale * objective` (about 1 at the initial
@@ -1802,89 +1780,3 @@ pub fn solve_motion_cancellable(
 /// Solves at most this many times, each time constraining the collision pairs that the last
 /// solution brought close.
 const COLLISION_ROUNDS: usize = 4;
-
-/// A motion solve on a worker thread, for a user interface: it sends a [`MotionProgress`]
-/// per iteration over a channel and stops early when cancelled.
-///
-/// ```no_run
-/// # fn demo(problem: optim::motion::MotionProblem) {
-/// use optim::motion::{MotionJob, default_sqp_options};
-/// let job = MotionJob::spawn(problem, default_sqp_options()).expect("thread");
-/// while !job.is_finished() {
-///     if let Some(p) = job.latest() {
-///         println!("{} / {}: {:.1} J", p.iteration, p.max_iterations, p.objective);
-///     }
-///     std::thread::sleep(std::time::Duration::from_millis(50));
-///     // job.cancel() on the cancel button
-/// }
-/// let (_problem, solution) = job.join().expect("solved");
-/// # let _ = solution;
-/// # }
-/// ```
-#[derive(Debug)]
-pub struct MotionJob {
-    progress: Receiver<MotionProgress>,
-    cancel: Arc<AtomicBool>,
-    handle: JoinHandle<Result<(MotionProblem, MotionSolution), MotionError>>,
-}
-
-impl MotionJob {
-    /// Starts solving `problem` on a new thread.
-    ///
-    /// Errors: the thread cannot be created.
-    pub fn spawn(mut problem: MotionProblem, options: SqpOptions) -> std::io::Result<MotionJob> {
-        let (tx, rx) = channel();
-        let cancel = Arc::new(AtomicBool::new(false));
-        let stop = Arc::clone(&cancel);
-        let handle = std::thread::Builder::new()
-            .name("motion solve".into())
-            .spawn(move || {
-                let sol = solve_motion_cancellable(&mut problem, options, &mut |p| {
-                    // A closed receiver (nobody watching) does not stop the solve.
-                    let _ = tx.send(*p);
-                    if stop.load(Ordering::Relaxed) {
-                        ControlFlow::Break(())
-                    } else {
-                        ControlFlow::Continue(())
-                    }
-                })?;
-                Ok((problem, sol))
-            })?;
-        Ok(MotionJob {
-            progress: rx,
-            cancel,
-            handle,
-        })
-    }
-
-    /// The progress reports received so far (drain it, e.g. once per frame).
-    pub fn progress(&self) -> &Receiver<MotionProgress> {
-        &self.progress
-    }
-
-    /// The newest progress report since the last call, if any (drains the channel).
-    pub fn latest(&self) -> Option<MotionProgress> {
-        self.progress.try_iter().last()
-    }
-
-    /// Asks the solve to stop after its current iteration (status
-    /// [`crate::sqp::SqpStatus::Cancelled`], best trajectory so far).
-    pub fn cancel(&self) {
-        self.cancel.store(true, Ordering::Relaxed);
-    }
-
-    /// Whether the solve has ended (then [`MotionJob::join`] does not block).
-    pub fn is_finished(&self) -> bool {
-        self.handle.is_finished()
-    }
-
-    /// Waits for the end of the solve: the problem (for further evaluations) and the
-    /// solution.
-    ///
-    /// Errors: as [`solve_motion`], and [`MotionError::Worker`] if the worker thread panicked.
-    pub fn join(self) -> Result<(MotionProblem, MotionSolution), MotionError> {
-        self.handle
-            .join()
-            .map_err(|_| MotionError::Worker("the motion solve thread panicked".into()))?
-    }
-}

@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 use glam::{DMat3, DVec3};
 use optim::motion::scene::MotionScene;
 use optim::motion::{
-    BSpline, HandLoad, MotionJob, MotionObjective, MotionProblem, MotionSolution, MotionSpec,
+    BSpline, HandLoad, MotionObjective, MotionProblem, MotionSolution, MotionSpec,
     TorqueDerivatives, TorqueLimit, ViaPoint, default_sqp_options, solve_motion,
     solve_motion_cancellable,
 };
@@ -664,7 +664,7 @@ fn loads_beyond_the_torque_limits_end_within_the_time_limit() {
 }
 
 #[test]
-fn progress_is_reported_per_iteration_and_a_job_can_be_cancelled() {
+fn progress_is_reported_per_iteration_and_a_solve_can_be_cancelled() {
     // Per iteration, in order, through the solver's hook.
     let mut p = lift_scene().compile().expect("compiles").problem;
     let mut seen = Vec::new();
@@ -686,13 +686,4 @@ fn progress_is_reported_per_iteration_and_a_job_can_be_cancelled() {
             .all(|s| s.max_iterations == 300 && s.objective > 0.0)
     );
     assert!(sol.trajectory.torques_nm.iter().all(|t| t.is_finite()));
-    // On a worker thread: reports arrive over the channel; cancel stops it early.
-    let p = lift_scene().compile().expect("compiles").problem;
-    let job = MotionJob::spawn(p, default_sqp_options()).expect("thread");
-    let first = job.progress().recv().expect("a first report");
-    assert_eq!(first.iteration, 0);
-    job.cancel();
-    let (_, sol) = job.join().expect("joins");
-    assert_eq!(sol.report.status, SqpStatus::Cancelled);
-    assert!(sol.report.iterations < 300);
 }

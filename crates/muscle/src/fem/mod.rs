@@ -308,12 +308,6 @@ impl FemModel {
         out
     }
 
-    /// The tangent's CSC pattern `(column pointers, row indices)`: the full matrix, every
-    /// coupled pair of control points with its 3 x 3 block.
-    pub fn tangent_pattern(&self) -> (&[usize], &[usize]) {
-        (&self.pattern.col_ptr, &self.pattern.row_idx)
-    }
-
     /// Non-zeros of the tangent matrix.
     pub fn nnz(&self) -> usize {
         self.pattern.row_idx.len()
