@@ -5,7 +5,7 @@
 
 // The random QPs of the nlp crate's tests (the solvers live there; this test also checks the
 // posture problem and the IK session, hence it stays here with its counting allocator).
-#[path = "../../nlp/tests/common/mod.rs"]
+#[path = "../../nlp/tests/it/common/mod.rs"]
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};

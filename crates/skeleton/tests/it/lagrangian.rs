@@ -1,6 +1,6 @@
 //! The Lagrangian reference itself, against forward kinematics and a closed-form two-link arm.
 
-mod common;
+use crate::common;
 
 use common::{assert_close, random_posture};
 use skeleton::kinematics::forward_kinematics;

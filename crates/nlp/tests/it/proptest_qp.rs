@@ -3,7 +3,7 @@
 //! the KKT conditions on well-scaled problems.
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use common::{Lcg, qp_kkt_error, random_qp};
 use nlp::qp::{QpSolver, QpStart, QpStatus};

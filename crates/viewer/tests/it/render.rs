@@ -5,7 +5,7 @@
 //! Regenerate the golden image after an intended visual change with
 //! `MANNEQUIN_UPDATE_GOLDEN=1 cargo test -p viewer --test render`, and look at it.
 
-mod common;
+use crate::common;
 
 use common::is_skin;
 use image::RgbaImage;

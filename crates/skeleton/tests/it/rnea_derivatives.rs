@@ -1,6 +1,6 @@
 //! Analytic RNEA derivatives against central finite differences of RNEA.
 
-mod common;
+use crate::common;
 
 use common::{mixed_tree, random_loads, random_posture, random_vec};
 use skeleton::kinematics::forward_kinematics;

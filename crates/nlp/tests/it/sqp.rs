@@ -6,7 +6,7 @@
 //! Springer, 1981.
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use common::Lcg;
 use std::ops::ControlFlow;

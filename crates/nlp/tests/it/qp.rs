@@ -1,7 +1,7 @@
 //! Tests of the dense Goldfarb-Idnani QP solver.
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use common::{Lcg, qp_kkt_error, random_qp};
 use nlp::qp::{ConstraintRef, QpHessian, QpOptions, QpProblem, QpSolver, QpStart, QpStatus};

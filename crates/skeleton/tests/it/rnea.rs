@@ -1,6 +1,6 @@
 //! Recursive Newton-Euler inverse dynamics against the Lagrangian reference and energy.
 
-mod common;
+use crate::common;
 
 use common::{assert_close, mixed_tree, random_loads, random_posture, random_vec};
 use glam::DVec3;

@@ -3,7 +3,7 @@
 //! (advanced IK, the default), the vision toggle turns the head towards the look-at target
 //! and its handle drags the target, presets and the scene loader work from the side panel.
 
-mod common;
+use crate::common;
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;

@@ -2,7 +2,7 @@
 //! joint-torque overlay and its legend, the screenshot button, and motion prediction with
 //! playback from the Motion panel.
 
-mod common;
+use crate::common;
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;

@@ -1,6 +1,6 @@
 //! Composite rigid body algorithm: properties of M(q) and agreement with the other algorithms.
 
-mod common;
+use crate::common;
 
 use common::{assert_close, cholesky, mat_vec, mixed_tree, random_posture, random_vec};
 use glam::DVec3;

@@ -4,7 +4,7 @@
 
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use egui_kittest::Harness;
 use stage::props::ObjProp;

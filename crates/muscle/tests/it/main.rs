@@ -1,0 +1,10 @@
+//! The integration tests of `muscle`, one test binary (one link) for the crate; each module is
+//! one subject. (`no_alloc.rs`, whose counting allocator is global to its binary, stays apart.)
+
+#[cfg(feature = "fem")]
+mod fem;
+#[cfg(feature = "fem")]
+mod fem_prediction;
+mod geometry;
+mod posture;
+mod static_opt;

@@ -1,0 +1,6 @@
+//! The integration tests of `stage`, one test binary (one link) for the crate; each module is
+//! one subject. (`no_alloc.rs`, whose counting allocator is global to its binary, stays apart.)
+
+mod export;
+mod proptest_scenes;
+mod study;

@@ -1,0 +1,9 @@
+//! The integration tests of `viewer`, one test binary (one link) for the crate; each module is
+//! one subject. (`no_alloc.rs`, whose counting allocator is global to its binary, stays apart.)
+
+mod common;
+mod obj_avatar;
+mod render;
+mod ui;
+mod ui_picking;
+mod ui_tools;
