@@ -35,6 +35,52 @@ fn obj_error(path: &Path, reason: impl Into<String>) -> StageError {
     }
 }
 
+/// Checks the indices of the face, line and point records before `tobj` sees them: a zero
+/// index, a relative (negative) index reaching before the first element of its kind read so
+/// far, or an index larger than any file can hold is an error (such indices would overflow
+/// `tobj`'s index arithmetic). Other malformed records are left to `tobj`'s own errors.
+fn check_indices(text: &[u8]) -> Result<(), String> {
+    // Positions, texture coordinates and normals read so far.
+    let mut count = [0i64; 3];
+    for (n, line) in text.split(|&b| b == b'\n').enumerate() {
+        let line = line.trim_ascii_start();
+        let mut words = line
+            .split(|b| b.is_ascii_whitespace())
+            .filter(|w| !w.is_empty());
+        let Some(key) = words.next() else { continue };
+        match key {
+            b"v" => count[0] += 1,
+            b"vt" => count[1] += 1,
+            b"vn" => count[2] += 1,
+            b"f" | b"l" | b"p" => {
+                for w in words {
+                    for (kind, part) in w.split(|&b| b == b'/').take(3).enumerate() {
+                        let Some(i) = std::str::from_utf8(part)
+                            .ok()
+                            .and_then(|p| p.parse::<i64>().ok())
+                        else {
+                            continue;
+                        };
+                        let bad = i == 0
+                            || (i < 0 && i.unsigned_abs() > count[kind].unsigned_abs())
+                            || i > MAX_OBJ_BYTES as i64;
+                        if bad {
+                            return Err(format!(
+                                "line {}: index {i} refers to no {} (there are {} before it)",
+                                n + 1,
+                                ["vertex", "texture coordinate", "normal"][kind],
+                                count[kind]
+                            ));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// Reads every object of an OBJ file. Objects without triangles (lines, points, empty
 /// groups) are left out.
 ///
@@ -57,8 +103,21 @@ pub fn read_obj_objects(
     reader: &mut impl std::io::BufRead,
     path: &Path,
 ) -> Result<Vec<ObjObject>, StageError> {
+    use std::io::Read;
+    let mut text = Vec::new();
+    reader
+        .take(MAX_OBJ_BYTES + 1)
+        .read_to_end(&mut text)
+        .map_err(|e| obj_error(path, e.to_string()))?;
+    if text.len() as u64 > MAX_OBJ_BYTES {
+        return Err(obj_error(
+            path,
+            format!("more than {MAX_OBJ_BYTES} bytes (256 MiB): too large to read"),
+        ));
+    }
+    check_indices(&text).map_err(|e| obj_error(path, e))?;
     // Materials are not needed: every `mtllib` resolves to an empty material list.
-    let (models, _) = tobj::load_obj_buf(reader, &tobj::GPU_LOAD_OPTIONS, |_| {
+    let (models, _) = tobj::load_obj_buf(&mut &text[..], &tobj::GPU_LOAD_OPTIONS, |_| {
         Ok((Vec::new(), Default::default()))
     })
     .map_err(|e| obj_error(path, format!("not a readable OBJ file ({e})")))?;
@@ -177,6 +236,31 @@ mod tests {
         let all = merge_objects(&objs);
         assert_eq!(all.positions.len(), 4);
         assert_eq!(all.triangles.len(), 3);
+    }
+
+    #[test]
+    fn indices_that_would_overflow_are_errors() {
+        // Relative indices before the first element, zero, and indices no file can hold:
+        // errors naming the line, never tobj's overflowing arithmetic (found by fuzzing).
+        let read = |t: &str| read_obj_objects(&mut t.as_bytes(), Path::new("t.obj"));
+        let ok = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf -3/-1 -2/-1 -1/-1\n";
+        assert_eq!(read(ok).unwrap()[0].triangles.len(), 1);
+        for bad in [
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/-5 2/1 3/1\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1//-2 2//1 3//1\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/9223372036854775807 2/1 3/1\n",
+            "v 0 0 0\nf -4 -1 -1\n",
+        ] {
+            let e = read(bad).unwrap_err().to_string();
+            assert!(e.contains("t.obj") && e.contains("line"), "{e}");
+        }
+        // The input the fuzzer found.
+        let found = include_bytes!(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../fuzz/corpus/obj/crash-tobj-index-overflow"
+        ));
+        assert!(read_obj_objects(&mut &found[..], Path::new("t.obj")).is_err());
     }
 
     #[test]
