@@ -765,10 +765,15 @@ impl PostureProblem {
         forward_kinematics(&self.model, &mut self.data, q)?;
         let m = &*self.model;
         let rows = &self.row_owner_ineq;
-        let centre = |s: usize| {
-            self.data.world_from_joint[m.spheres[s].joint]
-                .transform_point3(m.spheres[s].center_in_joint)
-        };
+        // The sphere centres once (the buffer `prepare` sized: no allocation).
+        self.centres.clear();
+        self.centres.extend(
+            m.spheres.iter().map(|sp| {
+                self.data.world_from_joint[sp.joint].transform_point3(sp.center_in_joint)
+            }),
+        );
+        let centres = &self.centres;
+        let centre = |s: usize| centres[s];
         if self.options.self_collision {
             for &(a, b) in &m.collision_pairs {
                 let (a_, b_) = (a as usize, b as usize);

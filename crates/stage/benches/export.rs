@@ -1,7 +1,7 @@
 //! Export benchmarks: the glTF of a posture (document, buffers and GLB packing, avatar
 //! included), of a 2 s motion sampled at 0.04 s (51 frames), and the BVH of that motion.
 //!
-//! Run with `cargo bench -p viewer --bench export`.
+//! Run with `cargo bench -p stage --bench export`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use stage::export::{ExportInput, MotionClip, bvh, gltf};

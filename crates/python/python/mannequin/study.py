@@ -127,7 +127,9 @@ def _run_dask(study, scheduler, chunk, retries, progress, on_chunk) -> list[dict
         size = chunk or max(1, min(256, n // (4 * threads) or 1))
         parts = chunks(n, size)
         spec = study.resolved_json()
-        spec_future = client.scatter(spec, broadcast=True)
+        # A fresh key per run (hash=False): a key shared with an earlier run of the same spec
+        # would be released when that run's future is collected, under this run's chunks.
+        spec_future = client.scatter(spec, broadcast=True, hash=False)
         futures = [
             client.submit(_run_chunk, spec_future, s, e, retries=retries, pure=False)
             for s, e in parts
