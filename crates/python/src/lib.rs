@@ -638,6 +638,35 @@ impl PySession {
         Ok(d)
     }
 
+    /// The muscle activations of the current posture (static optimization of the shipped
+    /// muscle sets for its static torques, the founding paper's eq. (4)): a dict of the
+    /// solve's `status`, `activations` by muscle name (0 to 1), and `over_capacity`: the DOF
+    /// whose torque the muscles cannot produce, with the shortfall (N m).
+    fn muscles<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        guarded(|| {
+            self.session.set_muscles_shown(true);
+            let m = self
+                .session
+                .analyses
+                .muscles
+                .as_ref()
+                .ok_or_else(|| err("the muscle sets do not fit this body"))?;
+            let d = PyDict::new(py);
+            d.set_item("status", format!("{:?}", m.status))?;
+            let acts = PyDict::new(py);
+            for i in 0..m.len() {
+                acts.set_item(m.name(i), m.activation(i))?;
+            }
+            d.set_item("activations", acts)?;
+            let over = PyDict::new(py);
+            for &(j, v) in &m.over_capacity {
+                over.set_item(&self.session.model.dof_names[j], v)?;
+            }
+            d.set_item("over_capacity", over)?;
+            Ok(d)
+        })
+    }
+
     /// The session's state as a scene.
     fn scene(&self) -> PyScene {
         PyScene {
@@ -673,6 +702,49 @@ fn export(scene: &PyScene, path: PathBuf) -> PyResult<Vec<PathBuf>> {
         s.solve_cold().map_err(err)?;
         stage::export::export_session(&s, &path, None).map_err(err)
     })
+}
+
+/// Predicts a motion from a motion scene (the JSON of `mannequin motion`, as text or a
+/// dict): the B-spline joint profiles minimising metabolic energy under the scene's loads,
+/// limits and via points. A dict of `status`, `iterations`, `energy_j`, `max_violation`,
+/// `dof_names`, and arrays `times_s` `(frames,)`, `q`, `qd`, `qdd` and `torques_nm`
+/// `(frames, nv)`, in the order of `dof_names`.
+#[pyfunction]
+fn motion<'py>(py: Python<'py>, scene: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    let text: String = match scene.extract::<String>() {
+        Ok(t) => t,
+        Err(_) => py
+            .import("json")?
+            .call_method1("dumps", (scene,))?
+            .extract()?,
+    };
+    let sol = py.detach(move || {
+        guarded(|| {
+            stage::json::check(&text).map_err(err)?;
+            let s = optim::motion::scene::MotionScene::from_json(&text).map_err(err)?;
+            let mut c = s.compile().map_err(err)?;
+            optim::motion::solve_motion(&mut c.problem, c.options, &mut |_| {}).map_err(err)
+        })
+    })?;
+    let tr = &sol.trajectory;
+    let (frames, n) = (tr.times_s.len(), tr.nv());
+    let d = PyDict::new(py);
+    d.set_item("status", format!("{:?}", sol.report.status))?;
+    d.set_item("iterations", sol.report.iterations)?;
+    d.set_item("energy_j", tr.energy.total_j)?;
+    d.set_item("max_violation", sol.report.max_violation)?;
+    d.set_item("dof_names", tr.dof_names.clone())?;
+    d.set_item("times_s", tr.times_s.to_pyarray(py))?;
+    for (key, v) in [
+        ("q", &tr.q),
+        ("qd", &tr.qd),
+        ("qdd", &tr.qdd),
+        ("torques_nm", &tr.torques_nm),
+    ] {
+        let a = v.to_pyarray(py).reshape([frames, n]).map_err(err)?;
+        d.set_item(key, a)?;
+    }
+    Ok(d)
 }
 
 /// A population study (the spec of `mannequin study`): a scene, an ANSUR II population and
@@ -825,6 +897,7 @@ fn _mannequin(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(ergonomics_of, m)?)?;
     m.add_function(wrap_pyfunction!(export, m)?)?;
+    m.add_function(wrap_pyfunction!(motion, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

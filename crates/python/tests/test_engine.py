@@ -146,3 +146,32 @@ def test_export_writes_a_glb_and_a_bvh(tmp_path):
     assert open(files[0]).read().startswith("HIERARCHY")
     Model("P50M").export_urdf(tmp_path / "body.urdf")
     assert "<robot" in (tmp_path / "body.urdf").read_text()
+
+
+def test_motion_equals_the_command_line(cli):
+    path = ROOT / "assets/scenes/lift-9kg.json"
+    want = json.loads(run_cli(cli, "motion", path, "--json"))
+    got = mannequin.motion(path.read_text())
+    assert got["status"] == want["status"]
+    assert got["iterations"] == want["iterations"]
+    assert math.isclose(got["energy_j"], want["energy_j"], rel_tol=1e-12)
+    frames, n = got["q"].shape
+    assert got["times_s"].shape == (frames,) and got["torques_nm"].shape == (frames, n)
+    assert got["q"].dtype == np.float64 and len(got["dof_names"]) == n
+    for k, name in enumerate(got["dof_names"]):
+        assert math.isclose(got["q"][-1, k], want["final_posture"][name], rel_tol=0, abs_tol=1e-12), name
+        assert math.isclose(got["torques_nm"][0, k], want["initial_torques_nm"][name], rel_tol=1e-12, abs_tol=1e-9), name
+    with pytest.raises(MannequinError):
+        mannequin.motion('{"duration_s": -1}')
+
+
+def test_muscle_activations_hold_the_posture():
+    s = Session(Scene.load(ROOT / "assets/scenes/hold-9kg.json"))
+    s.solve()
+    m = s.muscles()
+    acts = m["activations"]
+    assert len(acts) > 100
+    assert all(0.0 <= a <= 1.0 for a in acts.values())
+    # Holding 9 kg: the elbow flexors of the loaded arm work.
+    flexors = [a for name, a in acts.items() if name.startswith(("r_BIC", "r_BRA"))]
+    assert flexors and max(flexors) > 0.01, acts

@@ -23,6 +23,7 @@ from ._mannequin import (
     __version__,
     ergonomics,
     export,
+    motion,
     solve,
 )
 
@@ -35,5 +36,6 @@ __all__ = [
     "__version__",
     "ergonomics",
     "export",
+    "motion",
     "solve",
 ]

@@ -81,6 +81,11 @@ def ergonomics(scene: Scene, solve: bool = True) -> dict[str, Any]:
 def export(scene: Scene, path: _Path) -> list[str]:
     """The solved posture as ``.glb``, ``.gltf`` or ``.bvh``; the files written."""
 
+def motion(scene: Union[str, dict[str, Any]]) -> dict[str, Any]:
+    """The motion of a motion scene (``mannequin motion``): ``times_s`` ``(frames,)`` and
+    ``q``, ``qd``, ``qdd``, ``torques_nm`` ``(frames, nv)`` arrays, ``dof_names``, ``status``,
+    ``iterations``, ``energy_j``, ``max_violation``."""
+
 class Session:
     """A posing session: hot points, the app's per-frame solve, the cold solve, analyses."""
 
@@ -96,6 +101,8 @@ class Session:
     def solve_frame(self, budget_us: int = 4000) -> dict[str, Any]: ...
     def solve(self, hanging: bool = False) -> dict[str, Any]: ...
     def analyses(self) -> dict[str, Any]: ...
+    def muscles(self) -> dict[str, Any]:
+        """``status``, ``activations`` by muscle name, ``over_capacity`` by DOF name (N m)."""
     def scene(self) -> Scene: ...
     def export(self, path: _Path) -> list[str]: ...
 
