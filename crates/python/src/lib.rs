@@ -747,6 +747,26 @@ fn motion<'py>(py: Python<'py>, scene: &Bound<'py, PyAny>) -> PyResult<Bound<'py
     Ok(d)
 }
 
+/// Runs the grasp study of a scene file (its `"grasp"` section), as `mannequin grasp --json`
+/// does: a dict of the `study` and the `hands`, one per listed body (status, per-digit
+/// contact gaps and closure, palm gap, clearance, discomfort, joint angles in degrees).
+/// `diameter_mm` overrides a handle's diameter.
+#[pyfunction]
+#[pyo3(signature = (path, diameter_mm = None))]
+fn grasp<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    diameter_mm: Option<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (study, hands) =
+        py.detach(|| guarded(|| stage::grasp::study(&path, diameter_mm).map_err(err)))?;
+    let d = PyDict::new(py);
+    d.set_item("scene", path.display().to_string())?;
+    d.set_item("study", to_python(py, &study)?)?;
+    d.set_item("hands", to_python(py, &hands)?)?;
+    Ok(d.into_any())
+}
+
 /// A population study (the spec of `mannequin study`): a scene, an ANSUR II population and
 /// a design grid. `Study(spec)` takes a spec as a dict or JSON text (a relative `scene` path
 /// starts from `base`, default the working folder) or `Study.load(path)`. Case `i` is the
@@ -898,6 +918,7 @@ fn _mannequin(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(ergonomics_of, m)?)?;
     m.add_function(wrap_pyfunction!(export, m)?)?;
     m.add_function(wrap_pyfunction!(motion, m)?)?;
+    m.add_function(wrap_pyfunction!(grasp, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

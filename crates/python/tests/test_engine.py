@@ -175,3 +175,20 @@ def test_muscle_activations_hold_the_posture():
     # Holding 9 kg: the elbow flexors of the loaded arm work.
     flexors = [a for name, a in acts.items() if name.startswith(("r_BIC", "r_BRA"))]
     assert flexors and max(flexors) > 0.01, acts
+
+
+def test_grasp_equals_the_command_line(cli):
+    path = ROOT / "assets/scenes/joystick.json"
+    want = json.loads(run_cli(cli, "grasp", path, "--json"))
+    got = mannequin.grasp(path)
+    assert got["study"] == want["study"]
+    assert len(got["hands"]) == len(want["hands"]) >= 1
+    for g, w in zip(got["hands"], want["hands"]):
+        assert g["body"] == w["body"] and g["status"] == w["status"]
+        assert g["iterations"] == w["iterations"]
+        for name, v in w["angles_deg"].items():
+            assert math.isclose(g["angles_deg"][name], v, rel_tol=0, abs_tol=1e-9), name
+    with pytest.raises(MannequinError, match="grasp"):
+        mannequin.grasp(ROOT / "assets/scenes/reach-one-hand.json")
+    with pytest.raises(MannequinError):
+        mannequin.grasp(path, diameter_mm=float("nan"))

@@ -24,6 +24,7 @@ pub mod avatar;
 pub mod camera;
 pub mod error;
 pub mod export;
+pub mod grasp;
 pub mod history;
 pub mod io;
 pub mod joint_groups;

@@ -23,6 +23,7 @@ from ._mannequin import (
     __version__,
     ergonomics,
     export,
+    grasp,
     motion,
     solve,
 )
@@ -36,6 +37,7 @@ __all__ = [
     "__version__",
     "ergonomics",
     "export",
+    "grasp",
     "motion",
     "solve",
 ]

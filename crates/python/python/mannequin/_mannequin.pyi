@@ -86,6 +86,9 @@ def motion(scene: Union[str, dict[str, Any]]) -> dict[str, Any]:
     ``q``, ``qd``, ``qdd``, ``torques_nm`` ``(frames, nv)`` arrays, ``dof_names``, ``status``,
     ``iterations``, ``energy_j``, ``max_violation``."""
 
+def grasp(path: _Path, diameter_mm: Optional[float] = None) -> dict[str, Any]:
+    """The grasp study of a scene file (``mannequin grasp --json``): ``study`` and ``hands``."""
+
 class Session:
     """A posing session: hot points, the app's per-frame solve, the cold solve, analyses."""
 
