@@ -82,6 +82,30 @@ pub const MAX_IMPORT_BYTES: u64 = 256 << 20;
 
 /// [`import_posture`] of a file's bytes (`path` names it in the errors).
 pub fn import_posture_bytes(bytes: &[u8], path: &Path) -> Result<ImportedPosture, ExportError> {
+    // A GLB header's length counts the header itself: a smaller one would underflow the
+    // glTF reader's arithmetic (found by the gltf_import fuzz target).
+    if let Some(rest) = bytes.strip_prefix(b"glTF") {
+        let length = rest
+            .get(4..8)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+        match length {
+            Some(n) if n >= 12 => {}
+            Some(n) => {
+                return Err(format_error(
+                    path,
+                    format!(
+                        "not a valid glTF file: a GLB length of {n} bytes is shorter than its 12-byte header"
+                    ),
+                ));
+            }
+            None => {
+                return Err(format_error(
+                    path,
+                    "not a valid glTF file: the GLB header is cut short",
+                ));
+            }
+        }
+    }
     let doc = ::gltf::Gltf::from_slice(bytes)
         .map_err(|e| format_error(path, format!("not a valid glTF file: {e}")))?;
     let scene = doc

@@ -753,3 +753,23 @@ fn the_app_hooks_export_a_world_and_import_it_into_another() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_glb_header_shorter_than_itself_is_an_error() {
+    // Found by the gltf_import fuzz target: a GLB length below the 12-byte header.
+    let found = include_bytes!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fuzz/corpus/gltf_import/crash-glb-short-header-length"
+    ));
+    let p = std::path::Path::new("t.glb");
+    for bytes in [
+        &found[..],
+        b"glTF\x02\x00\x00\x00\x00\x00\x00\x00",
+        b"glTF\x02\x00",
+    ] {
+        let e = export::import_posture_bytes(bytes, p)
+            .expect_err("not a glTF")
+            .to_string();
+        assert!(e.contains("t.glb") && e.contains("GLB"), "{e}");
+    }
+}
