@@ -716,6 +716,49 @@ impl PostureProblem {
         self.required_obstacle.extend_from_slice(obstacle_pairs);
     }
 
+    /// Calls `f` with each pair that overlaps at posture `q` (self-collision pairs with
+    /// self-collision on, then sphere-obstacle pairs whose gap is below zero) until `f`
+    /// returns `true`; returns whether it did. Runs forward kinematics into
+    /// [`PostureProblem::data`] and fills the centre buffer `prepare` sized (no allocation).
+    fn find_overlap(
+        &mut self,
+        q: &[f64],
+        mut f: impl FnMut(RowOwner) -> bool,
+    ) -> Result<bool, SkeletonError> {
+        forward_kinematics(&self.model, &mut self.data, q)?;
+        let m = &*self.model;
+        self.centres.clear();
+        self.centres.extend(
+            m.spheres.iter().map(|sp| {
+                self.data.world_from_joint[sp.joint].transform_point3(sp.center_in_joint)
+            }),
+        );
+        let centres = &self.centres;
+        if self.options.self_collision {
+            for &(a, b) in &m.collision_pairs {
+                let (a_, b_) = (a as usize, b as usize);
+                let reach = m.spheres[a_].radius_m + m.spheres[b_].radius_m;
+                if centres[a_].distance_squared(centres[b_]) < reach * reach
+                    && f(RowOwner::SelfCollision(a, b))
+                {
+                    return Ok(true);
+                }
+            }
+        }
+        for (oi, o) in self.obstacles.iter().enumerate().take(u16::MAX as usize) {
+            for (s, &c) in centres.iter().enumerate().take(u16::MAX as usize) {
+                let r = m.spheres[s].radius_m;
+                if bound_distance(o, c) < r
+                    && signed_distance(o, c).0 < r
+                    && f(RowOwner::Obstacle(s as u16, oi as u16))
+                {
+                    return Ok(true);
+                }
+            }
+        }
+        Ok(false)
+    }
+
     /// The pairs that overlap at posture `q`: self-collision pairs (with self-collision on) and
     /// sphere-obstacle pairs whose gap is below zero, appended to `self_out` and
     /// `obstacle_out` when not there yet. Runs forward kinematics into [`PostureProblem::data`].
@@ -725,36 +768,18 @@ impl PostureProblem {
         self_out: &mut Vec<(u16, u16)>,
         obstacle_out: &mut Vec<(u16, u16)>,
     ) -> Result<(), SkeletonError> {
-        forward_kinematics(&self.model, &mut self.data, q)?;
-        let m = &*self.model;
-        let centre = |s: usize| {
-            self.data.world_from_joint[m.spheres[s].joint]
-                .transform_point3(m.spheres[s].center_in_joint)
-        };
-        if self.options.self_collision {
-            for &(a, b) in &m.collision_pairs {
-                let (a_, b_) = (a as usize, b as usize);
-                let reach = m.spheres[a_].radius_m + m.spheres[b_].radius_m;
-                if centre(a_).distance_squared(centre(b_)) < reach * reach
-                    && !self_out.contains(&(a, b))
-                {
-                    self_out.push((a, b));
-                }
+        self.find_overlap(q, |pair| {
+            let (out, p) = match pair {
+                RowOwner::SelfCollision(a, b) => (&mut *self_out, (a, b)),
+                RowOwner::Obstacle(s, o) => (&mut *obstacle_out, (s, o)),
+                _ => return false,
+            };
+            if !out.contains(&p) {
+                out.push(p);
             }
-        }
-        for (oi, o) in self.obstacles.iter().enumerate().take(u16::MAX as usize) {
-            for s in 0..m.spheres.len() {
-                let c = centre(s);
-                let r = m.spheres[s].radius_m;
-                if bound_distance(o, c) < r
-                    && signed_distance(o, c).0 < r
-                    && !obstacle_out.contains(&(s as u16, oi as u16))
-                {
-                    obstacle_out.push((s as u16, oi as u16));
-                }
-            }
-        }
-        Ok(())
+            false
+        })
+        .map(|_| ())
     }
 
     /// Whether posture `q` overlaps a pair that is not one of the problem's rows: a
@@ -762,42 +787,10 @@ impl PostureProblem {
     /// pairs chosen by the last [`PostureProblem::prepare`] did not constrain. Runs forward
     /// kinematics into [`PostureProblem::data`]; allocates nothing.
     pub fn overlaps_uncovered_pair(&mut self, q: &[f64]) -> Result<bool, SkeletonError> {
-        forward_kinematics(&self.model, &mut self.data, q)?;
-        let m = &*self.model;
-        let rows = &self.row_owner_ineq;
-        // The sphere centres once (the buffer `prepare` sized: no allocation).
-        self.centres.clear();
-        self.centres.extend(
-            m.spheres.iter().map(|sp| {
-                self.data.world_from_joint[sp.joint].transform_point3(sp.center_in_joint)
-            }),
-        );
-        let centres = &self.centres;
-        let centre = |s: usize| centres[s];
-        if self.options.self_collision {
-            for &(a, b) in &m.collision_pairs {
-                let (a_, b_) = (a as usize, b as usize);
-                let reach = m.spheres[a_].radius_m + m.spheres[b_].radius_m;
-                if centre(a_).distance_squared(centre(b_)) < reach * reach
-                    && !rows.contains(&RowOwner::SelfCollision(a, b))
-                {
-                    return Ok(true);
-                }
-            }
-        }
-        for (oi, o) in self.obstacles.iter().enumerate().take(u16::MAX as usize) {
-            for s in 0..m.spheres.len().min(u16::MAX as usize) {
-                let c = centre(s);
-                let r = m.spheres[s].radius_m;
-                if bound_distance(o, c) < r
-                    && signed_distance(o, c).0 < r
-                    && !rows.contains(&RowOwner::Obstacle(s as u16, oi as u16))
-                {
-                    return Ok(true);
-                }
-            }
-        }
-        Ok(false)
+        let rows = std::mem::take(&mut self.row_owner_ineq);
+        let found = self.find_overlap(q, |pair| !rows.contains(&pair));
+        self.row_owner_ineq = rows;
+        found
     }
 
     /// Chooses the collision and obstacle pairs that become constraints, from the posture

@@ -51,6 +51,14 @@ fn to_python<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<
     py.import("json")?.call_method1("loads", (text,))
 }
 
+/// A Python object as JSON text: a `str` as it is, anything else through `json.dumps`.
+fn json_text(py: Python<'_>, v: &Bound<'_, PyAny>) -> PyResult<String> {
+    match v.extract::<String>() {
+        Ok(t) => Ok(t),
+        Err(_) => py.import("json")?.call_method1("dumps", (v,))?.extract(),
+    }
+}
+
 /// A posture of `model`'s size from a NumPy array, finite.
 fn posture(model: &Model, q: &PyReadonlyArray1<'_, f64>, what: &str) -> PyResult<Vec<f64>> {
     let q = q.as_slice().map_err(err)?;
@@ -397,7 +405,7 @@ impl PyScene {
     /// Reads a scene from a dict of the JSON format.
     #[staticmethod]
     fn from_dict(py: Python<'_>, d: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let text: String = py.import("json")?.call_method1("dumps", (d,))?.extract()?;
+        let text = json_text(py, d)?;
         Self::from_json(&text)
     }
 
@@ -423,11 +431,7 @@ impl PyScene {
         let spec: optim::scene::BodySpec = if let Ok(name) = body.extract::<String>() {
             optim::scene::BodySpec::Preset { preset: name }
         } else {
-            let text: String = py
-                .import("json")?
-                .call_method1("dumps", (body,))?
-                .extract()?;
-            serde_json::from_str(&text).map_err(err)?
+            serde_json::from_str(&json_text(py, body)?).map_err(err)?
         };
         spec.anthropometry().map_err(err)?;
         let mut s = self.scene.clone();
@@ -711,13 +715,7 @@ fn export(scene: &PyScene, path: PathBuf) -> PyResult<Vec<PathBuf>> {
 /// `(frames, nv)`, in the order of `dof_names`.
 #[pyfunction]
 fn motion<'py>(py: Python<'py>, scene: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
-    let text: String = match scene.extract::<String>() {
-        Ok(t) => t,
-        Err(_) => py
-            .import("json")?
-            .call_method1("dumps", (scene,))?
-            .extract()?,
-    };
+    let text = json_text(py, scene)?;
     let sol = py.detach(move || {
         guarded(|| {
             stage::json::check(&text).map_err(err)?;
@@ -783,13 +781,7 @@ impl PyStudy {
     #[new]
     #[pyo3(signature = (spec, base = None))]
     fn new(py: Python<'_>, spec: &Bound<'_, PyAny>, base: Option<PathBuf>) -> PyResult<Self> {
-        let text: String = match spec.extract::<String>() {
-            Ok(t) => t,
-            Err(_) => py
-                .import("json")?
-                .call_method1("dumps", (spec,))?
-                .extract()?,
-        };
+        let text = json_text(py, spec)?;
         guarded(|| {
             let base = match base {
                 Some(b) => b,
