@@ -80,6 +80,47 @@ pub fn import_posture(path: &Path) -> Result<ImportedPosture, ExportError> {
 /// Largest glTF file imported (bytes): 256 MiB.
 pub const MAX_IMPORT_BYTES: u64 = 256 << 20;
 
+/// The glTF reader's validation indexes a primitive's `POSITION` accessor without checking
+/// that it exists (a panic, found by the gltf_import fuzz target): such a file is an error
+/// here first. Text that is not JSON is left to the reader's own errors.
+fn check_position_accessors(bytes: &[u8]) -> Result<(), String> {
+    let json: &[u8] = if bytes.starts_with(b"glTF") {
+        match ::gltf::Glb::from_slice(bytes) {
+            Ok(glb) => return check_position_json(&glb.json),
+            Err(_) => return Ok(()),
+        }
+    } else {
+        bytes
+    };
+    check_position_json(json)
+}
+
+fn check_position_json(json: &[u8]) -> Result<(), String> {
+    let Ok(root) = serde_json::from_slice::<serde_json::Value>(json) else {
+        return Ok(());
+    };
+    let accessors = root
+        .get("accessors")
+        .and_then(|a| a.as_array())
+        .map_or(0, Vec::len);
+    let meshes = root.get("meshes").and_then(|m| m.as_array());
+    for (m, mesh) in meshes.into_iter().flatten().enumerate() {
+        let primitives = mesh.get("primitives").and_then(|p| p.as_array());
+        for (k, prim) in primitives.into_iter().flatten().enumerate() {
+            if let Some(i) = prim
+                .pointer("/attributes/POSITION")
+                .and_then(|v| v.as_u64())
+                && i >= accessors as u64
+            {
+                return Err(format!(
+                    "not a valid glTF file: mesh {m} primitive {k} takes its positions from accessor {i}, and there are {accessors}"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// [`import_posture`] of a file's bytes (`path` names it in the errors).
 pub fn import_posture_bytes(bytes: &[u8], path: &Path) -> Result<ImportedPosture, ExportError> {
     // A GLB header's length counts the header itself: a smaller one would underflow the
@@ -106,6 +147,7 @@ pub fn import_posture_bytes(bytes: &[u8], path: &Path) -> Result<ImportedPosture
             }
         }
     }
+    check_position_accessors(bytes).map_err(|m| format_error(path, m))?;
     let doc = ::gltf::Gltf::from_slice(bytes)
         .map_err(|e| format_error(path, format!("not a valid glTF file: {e}")))?;
     let scene = doc
