@@ -96,24 +96,21 @@ fn check_position_accessors(bytes: &[u8]) -> Result<(), String> {
 }
 
 fn check_position_json(json: &[u8]) -> Result<(), String> {
-    let Ok(root) = serde_json::from_slice::<serde_json::Value>(json) else {
+    use gltf_json::validation::Checked;
+    // The reader's own parser (without its validation), so both see the same document.
+    let Ok(root) = gltf_json::Root::from_slice(json) else {
         return Ok(());
     };
-    let accessors = root
-        .get("accessors")
-        .and_then(|a| a.as_array())
-        .map_or(0, Vec::len);
-    let meshes = root.get("meshes").and_then(|m| m.as_array());
-    for (m, mesh) in meshes.into_iter().flatten().enumerate() {
-        let primitives = mesh.get("primitives").and_then(|p| p.as_array());
-        for (k, prim) in primitives.into_iter().flatten().enumerate() {
-            if let Some(i) = prim
-                .pointer("/attributes/POSITION")
-                .and_then(|v| v.as_u64())
-                && i >= accessors as u64
+    let accessors = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (k, prim) in mesh.primitives.iter().enumerate() {
+            let position = Checked::Valid(gltf_json::mesh::Semantic::Positions);
+            if let Some(i) = prim.attributes.get(&position)
+                && i.value() >= accessors
             {
                 return Err(format!(
-                    "not a valid glTF file: mesh {m} primitive {k} takes its positions from accessor {i}, and there are {accessors}"
+                    "not a valid glTF file: mesh {m} primitive {k} takes its positions from accessor {}, and there are {accessors}",
+                    i.value()
                 ));
             }
         }

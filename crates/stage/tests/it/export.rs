@@ -778,12 +778,22 @@ fn a_glb_header_shorter_than_itself_is_an_error() {
 fn a_primitive_whose_position_accessor_is_missing_is_an_error() {
     // Found by the gltf_import fuzz target: the glTF reader's validation indexed the missing
     // accessor and panicked.
-    let found = include_bytes!(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../fuzz/corpus/gltf_import/crash-missing-position-accessor"
-    ));
-    let e = export::import_posture_bytes(found, std::path::Path::new("t.gltf"))
-        .expect_err("not a glTF")
-        .to_string();
-    assert!(e.contains("t.gltf") && e.contains("accessor"), "{e}");
+    let found: [&[u8]; 2] = [
+        include_bytes!(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../fuzz/corpus/gltf_import/crash-missing-position-accessor"
+        )),
+        // Its strings are not all UTF-8 and its keys escaped: the check reads the document
+        // with the reader's own parser.
+        include_bytes!(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../fuzz/corpus/gltf_import/crash-missing-position-accessor-2"
+        )),
+    ];
+    for bytes in found {
+        let e = export::import_posture_bytes(bytes, std::path::Path::new("t.gltf"))
+            .expect_err("not a glTF")
+            .to_string();
+        assert!(e.contains("t.gltf") && e.contains("accessor"), "{e}");
+    }
 }
