@@ -159,6 +159,35 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+        /// An OpenSim model (`.osim`): static optimization over the motion of
+        /// `--coordinates`, as OpenSim's StaticOptimization analysis runs it.
+        #[arg(long, requires = "coordinates")]
+        osim: Option<PathBuf>,
+        /// With --osim: the coordinates over time (`.mot` or `.sto`).
+        #[arg(long, requires = "osim")]
+        coordinates: Option<PathBuf>,
+        /// With --osim: first time analysed (s).
+        #[arg(long, default_value_t = f64::NEG_INFINITY, allow_negative_numbers = true)]
+        from: f64,
+        /// With --osim: last time analysed (s).
+        #[arg(long, default_value_t = f64::INFINITY, allow_negative_numbers = true)]
+        to: f64,
+        /// With --osim: scale each muscle's force by its force-length-velocity capacity
+        /// (OpenSim's use_muscle_physiology).
+        #[arg(long)]
+        physiology: bool,
+        /// With --osim: low-pass filter the coordinates at this cut-off (Hz) first, as
+        /// OpenSim's analyze tool does with lowpass_cutoff_frequency_for_coordinates.
+        #[arg(long)]
+        lowpass: Option<f64>,
+        /// With --osim: read Thelen2003Muscle elements as Thelen2003Muscle_Deprecated (the
+        /// class OpenSim 4.6 runs older models such as arm26 with).
+        #[arg(long)]
+        thelen_deprecated: bool,
+        /// With --osim: write PREFIX_StaticOptimization_activation.sto, _force.sto and
+        /// PREFIX_InverseDynamics.sto.
+        #[arg(long)]
+        sto: Option<PathBuf>,
     },
     /// Grasp study of a scene's `"grasp"` section (e.g. assets/scenes/joystick.json): each
     /// listed body's hand grasps the object; per body the status, fingertip contact
@@ -522,11 +551,36 @@ fn dispatch(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Muscle {
+            osim: Some(model),
+            coordinates: Some(coordinates),
+            from,
+            to,
+            physiology,
+            lowpass,
+            thelen_deprecated,
+            sto,
+            json,
+            ..
+        }) => crate::muscle_cmd::osim_run(
+            &stage::opensim::StaticOptimizationJob {
+                model,
+                coordinates,
+                from,
+                to,
+                physiology,
+                lowpass_hz: lowpass,
+                thelen_as_deprecated: thelen_deprecated,
+            },
+            sto.as_deref(),
+            json,
+        ),
+        Some(Command::Muscle {
             paper_example,
             scene,
             motion,
             csv,
             json,
+            ..
         }) => crate::muscle_cmd::run(
             paper_example,
             scene.as_deref(),

@@ -369,3 +369,121 @@ fn motion_run(path: &Path, csv: Option<&Path>, json: bool) -> Result<()> {
     }
     Ok(())
 }
+
+/// The report of `mannequin muscle --osim MODEL --coordinates MOTION --json`.
+#[derive(Debug, Serialize)]
+pub struct OsimOutput {
+    /// Muscle names.
+    pub muscles: Vec<String>,
+    /// Coordinate names.
+    pub coordinates: Vec<String>,
+    /// Analysed times (s).
+    pub times: Vec<f64>,
+    /// Activations per row, per muscle.
+    pub activations: Vec<Vec<f64>>,
+    /// Forces per row, per muscle (N).
+    pub forces_n: Vec<Vec<f64>>,
+    /// Inverse-dynamics generalized forces per row, per coordinate (N m or N).
+    pub torques: Vec<Vec<f64>>,
+    /// Largest |required - produced| generalized force over all rows.
+    pub max_residual: f64,
+    /// Times of rows the muscles could not produce within their bounds.
+    pub infeasible_times: Vec<f64>,
+    /// Storage files written.
+    pub files: Vec<String>,
+}
+
+/// Runs `mannequin muscle --osim`.
+pub fn osim_run(
+    job: &stage::opensim::StaticOptimizationJob,
+    sto: Option<&Path>,
+    json: bool,
+) -> Result<()> {
+    if let Some(p) = sto {
+        for suffix in [
+            "_StaticOptimization_activation.sto",
+            "_StaticOptimization_force.sto",
+            "_InverseDynamics.sto",
+        ] {
+            crate::io::check_outputs(&[Some(Path::new(&format!("{}{suffix}", p.display())))])?;
+        }
+    }
+    let run = stage::opensim::run_static_optimization(job)
+        .with_context(|| format!("static optimization of {}", job.model.display()))?;
+    let files = match sto {
+        Some(p) => stage::opensim::write_storages(&run, p)?,
+        None => Vec::new(),
+    };
+    let r = &run.result;
+    let (nm, nv) = (r.muscles.len(), r.coordinates.len());
+    let rows = r.times.len();
+    let max_residual = r.residuals.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let infeasible_times: Vec<f64> = r.infeasible_rows.iter().map(|&k| r.times[k]).collect();
+    if json {
+        let split = |v: &[f64], n: usize| v.chunks(n).map(<[f64]>::to_vec).collect::<Vec<_>>();
+        let out = OsimOutput {
+            muscles: r.muscles.clone(),
+            coordinates: r.coordinates.clone(),
+            times: r.times.clone(),
+            activations: split(&r.activations, nm),
+            forces_n: split(&r.forces, nm),
+            torques: split(&r.torques, nv),
+            max_residual,
+            infeasible_times,
+            files: files.iter().map(|f| f.display().to_string()).collect(),
+        };
+        outln!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    for w in &run.model.document.warnings {
+        eprintln!("warning: {w}");
+    }
+    let mut text = String::new();
+    writeln!(
+        text,
+        "model {:?}: {} coordinates, {} muscles; {} rows from {:.4} to {:.4} s{}",
+        run.model.document.name,
+        nv,
+        nm,
+        rows,
+        r.times.first().copied().unwrap_or(0.0),
+        r.times.last().copied().unwrap_or(0.0),
+        if job.physiology {
+            ", with muscle physiology"
+        } else {
+            ""
+        }
+    )?;
+    writeln!(
+        text,
+        "{:<16} {:>10} {:>10} {:>12}",
+        "muscle", "mean a", "max a", "max force N"
+    )?;
+    for (i, m) in r.muscles.iter().enumerate() {
+        let col: Vec<f64> = (0..rows).map(|k| r.activations[k * nm + i]).collect();
+        let fmax = (0..rows)
+            .map(|k| r.forces[k * nm + i])
+            .fold(0.0_f64, f64::max);
+        let mean = if rows > 0 {
+            col.iter().sum::<f64>() / rows as f64
+        } else {
+            0.0
+        };
+        let max = col.iter().copied().fold(0.0_f64, f64::max);
+        writeln!(text, "{m:<16} {mean:>10.5} {max:>10.5} {fmax:>12.2}")?;
+    }
+    writeln!(text, "largest torque residual {max_residual:.2e}")?;
+    if !infeasible_times.is_empty() {
+        writeln!(
+            text,
+            "the muscles cannot produce the torques at {} rows (first t = {:.4} s)",
+            infeasible_times.len(),
+            infeasible_times[0]
+        )?;
+    }
+    for f in &files {
+        writeln!(text, "wrote {}", f.display())?;
+    }
+    outln!("{}", text.trim_end());
+    Ok(())
+}

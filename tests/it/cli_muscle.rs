@@ -151,3 +151,86 @@ fn bad_muscle_input_is_an_error() {
     assert!(!csv.status.success());
     assert!(String::from_utf8_lossy(&csv.stderr).contains("--motion"));
 }
+
+/// `mannequin muscle --osim`: OpenSim's arm26 static optimization from the command line,
+/// its `.sto` files read back and compared with OpenSim's reference within the activation
+/// tolerance OpenSim's own test accepts (0.005).
+#[test]
+fn opensim_static_optimization_writes_storage_files() {
+    let dir = std::env::temp_dir().join(format!("mannequin-osim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/data/opensim/");
+    let prefix = dir.join("arm26");
+    let out = mannequin(&[
+        "muscle",
+        "--osim",
+        &format!("{data}arm26.osim"),
+        "--coordinates",
+        &format!("{data}arm26_InverseKinematics.mot"),
+        "--from",
+        "0.25",
+        "--to",
+        "0.75",
+        "--physiology",
+        "--lowpass",
+        "6",
+        "--thelen-deprecated",
+        "--sto",
+        prefix.to_str().expect("utf-8 path"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read = |p: &std::path::Path| {
+        let text = std::fs::read_to_string(p).expect("sto");
+        let mut lines = text.lines().skip_while(|l| *l != "endheader").skip(1);
+        let labels: Vec<String> = lines
+            .next()
+            .expect("labels")
+            .split('\t')
+            .map(str::to_owned)
+            .collect();
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| {
+                l.split_whitespace()
+                    .map(|v| v.parse().expect("number"))
+                    .collect()
+            })
+            .collect();
+        (labels, rows)
+    };
+    let (labels, ours) = read(&dir.join("arm26_StaticOptimization_activation.sto"));
+    let (ref_labels, reference) = read(std::path::Path::new(&format!(
+        "{data}std_Thelen2003Muscle_Deprecated_arm26_StaticOptimization_activation.sto"
+    )));
+    assert_eq!(labels, ref_labels);
+    assert_eq!(ours.len(), reference.len());
+    for (a, b) in ours.iter().zip(&reference) {
+        assert!((a[0] - b[0]).abs() < 1e-9, "times {} and {}", a[0], b[0]);
+        for c in 1..a.len() {
+            assert!(
+                (a[c] - b[c]).abs() < 0.005,
+                "{} at {}: {} vs OpenSim's {}",
+                labels[c],
+                a[0],
+                a[c],
+                b[c]
+            );
+        }
+    }
+    assert!(dir.join("arm26_StaticOptimization_force.sto").exists());
+    assert!(dir.join("arm26_InverseDynamics.sto").exists());
+    // A model that is not one is an error naming it, exit 1.
+    let bad = mannequin(&[
+        "muscle",
+        "--osim",
+        &format!("{data}arm26_InverseKinematics.mot"),
+        "--coordinates",
+        &format!("{data}arm26_InverseKinematics.mot"),
+    ]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("not an OpenSim model"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -13,10 +13,12 @@ pub mod error;
 #[cfg(feature = "fem")]
 pub mod fem;
 pub mod geometry;
+pub mod hill;
 #[cfg(feature = "fem")]
 pub mod nurbs;
 pub mod posture;
 pub mod static_opt;
+pub mod wrap;
 
 pub use error::MuscleError;
 pub use geometry::{MomentArms, Muscle, MuscleSet, PathPoint, Side};

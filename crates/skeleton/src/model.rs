@@ -289,6 +289,22 @@ impl ModelBuilder {
         });
     }
 
+    /// Attaches a rigid body to joint `joint` with its full inertia tensor about the centre of
+    /// mass, in the world frame of the zero posture (kg·m²; symmetric).
+    pub fn add_body_inertia(
+        &mut self,
+        joint: usize,
+        mass_kg: f64,
+        com_in_world: DVec3,
+        inertia_com_in_world: DMat3,
+    ) {
+        self.bodies[joint].push(Body {
+            mass_kg,
+            com_in_world,
+            inertia_com_in_world,
+        });
+    }
+
     /// Names the anatomical segment carried by `joint`'s frame.
     pub fn add_segment(&mut self, name: &str, joint: usize) {
         self.segments.push((name.to_owned(), joint));

@@ -58,4 +58,7 @@ pub enum StageError {
         /// What is wrong with it.
         reason: String,
     },
+    /// An OpenSim model or storage file could not be imported or analysed.
+    #[error("OpenSim")]
+    Osim(#[from] osim::OsimError),
 }

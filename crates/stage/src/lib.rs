@@ -32,6 +32,7 @@ pub mod json;
 pub mod muscle_overlay;
 pub mod obj;
 pub mod obj_avatar;
+pub mod opensim;
 pub mod props;
 pub mod report;
 pub mod scene;

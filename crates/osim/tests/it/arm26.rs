@@ -1,0 +1,172 @@
+//! arm26 imported and compared with OpenSim 4.6's own values.
+
+use osim::OsimModel;
+use osim::paths::{PathEvaluator, PathSet};
+use skeleton::Data;
+
+pub(crate) fn data_path(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/opensim")).join(name)
+}
+
+pub(crate) fn arm26() -> OsimModel {
+    OsimModel::load(&data_path("arm26.osim")).expect("arm26.osim imports")
+}
+
+/// Rows of a reference CSV (comment lines skipped): the header's labels and the rows.
+pub(crate) fn csv(name: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(data_path(name)).expect("reference CSV");
+    let mut lines = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty());
+    let header = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn moment_arms_match_opensim_over_the_elbow_range() {
+    let m = arm26();
+    let set = PathSet::new(&m).expect("paths resolve");
+    let mut eval = PathEvaluator::default();
+    let mut data = Data::new(&m.model);
+    let (h, rows) = csv("opensim_arm26_moment_arms.csv");
+    let col = |n: &str| h.iter().position(|x| x == n).expect("column");
+    let (ce, cm, cl, cre, crs) = (
+        col("elbow_flex_deg"),
+        col("muscle"),
+        col("length_m"),
+        col("moment_arm_elbow_m"),
+        col("moment_arm_shoulder_m"),
+    );
+    let shoulder = m.model.dof_index("r_shoulder_elev").expect("dof");
+    let elbow = m.model.dof_index("r_elbow_flex").expect("dof");
+    let mut worst: f64 = 0.0;
+    for r in &rows {
+        let deg: f64 = r[ce].parse().expect("number");
+        let mi = m
+            .document
+            .muscles
+            .iter()
+            .position(|x| x.name == r[cm])
+            .expect("muscle");
+        let mut q = vec![0.0; m.model.nv()];
+        q[elbow] = deg.to_radians();
+        skeleton::kinematics::forward_kinematics(&m.model, &mut data, &q).expect("fk");
+        let mut dl = vec![0.0; m.model.nv()];
+        let l = eval.evaluate(&m, &set, mi, &data, &q, &mut dl);
+        let lo: f64 = r[cl].parse().expect("number");
+        let re: f64 = r[cre].parse().expect("number");
+        let rs: f64 = r[crs].parse().expect("number");
+        println!(
+            "{deg:5} {:8} L {:+.6} ({:+.2e})  r_e {:+.5} ({:+.2e})  r_s {:+.5} ({:+.2e})",
+            r[cm],
+            l,
+            l - lo,
+            -dl[elbow],
+            -dl[elbow] - re,
+            -dl[shoulder],
+            -dl[shoulder] - rs
+        );
+        worst = worst
+            .max((-dl[elbow] - re).abs())
+            .max((-dl[shoulder] - rs).abs());
+    }
+    println!("worst moment-arm difference {worst:.3e} m");
+    assert!(
+        worst < 1e-3,
+        "moment arms within 1 mm of OpenSim's: worst {worst:.3e} m"
+    );
+}
+
+#[test]
+fn moment_arms_are_minus_the_length_derivative() {
+    let m = arm26();
+    let set = PathSet::new(&m).expect("paths resolve");
+    let mut eval = PathEvaluator::default();
+    let mut data = Data::new(&m.model);
+    let nv = m.model.nv();
+    let h = 1e-6;
+    for (shoulder, elbow) in [
+        (0.0, 0.1),
+        (0.3, 0.8),
+        (-0.4, 1.6),
+        (1.2, 2.2),
+        (0.05, 0.02),
+    ] {
+        let q = [shoulder, elbow];
+        for mi in 0..m.document.muscles.len() {
+            skeleton::kinematics::forward_kinematics(&m.model, &mut data, &q).expect("fk");
+            let mut dl = vec![0.0; nv];
+            eval.evaluate(&m, &set, mi, &data, &q, &mut dl);
+            for j in 0..nv {
+                let mut lq = |d: f64| {
+                    let mut qq = q;
+                    qq[j] += d;
+                    skeleton::kinematics::forward_kinematics(&m.model, &mut data, &qq).expect("fk");
+                    let mut s = vec![0.0; nv];
+                    eval.evaluate(&m, &set, mi, &data, &qq, &mut s)
+                };
+                let fd = (lq(h) - lq(-h)) / (2.0 * h);
+                let name = &m.document.muscles[mi].name;
+                // BIClong and TRIlong wrap ellipsoids (BIClonghh, TRIlonghh), whose plane
+                // section through the centre is not the geodesic: there the derivative with
+                // the tangent points held on the surface's body differs from -dL/dq (up to
+                // 5.4e-4 m, BIClong about the shoulder; OpenSim's own ellipsoid wrap differs
+                // by 2.6e-4 m). Point paths and the cylinder's helix are exact.
+                let tol = if name == "BIClong" || name == "TRIlong" {
+                    1e-3
+                } else {
+                    1e-7
+                };
+                assert!(
+                    (dl[j] - fd).abs() < tol,
+                    "{name} dof {j} at {q:?}: dL/dq {:.8} vs finite difference {fd:.8}",
+                    dl[j]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_version_4_document_is_the_same_model() {
+    let a = arm26();
+    let b = OsimModel::load(&data_path("arm26_v4.osim")).expect("the OpenSim 4 document imports");
+    assert_eq!(a.coordinates, b.coordinates);
+    assert_eq!(a.document.muscles.len(), b.document.muscles.len());
+    let (mut da, mut db) = (Data::new(&a.model), Data::new(&b.model));
+    let q = [0.4, 1.1];
+    skeleton::kinematics::forward_kinematics(&a.model, &mut da, &q).expect("fk");
+    skeleton::kinematics::forward_kinematics(&b.model, &mut db, &q).expect("fk");
+    let (sa, sb) = (
+        PathSet::new(&a).expect("paths"),
+        PathSet::new(&b).expect("paths"),
+    );
+    let (mut ea, mut eb) = (PathEvaluator::default(), PathEvaluator::default());
+    for mi in 0..a.document.muscles.len() {
+        let (mut ga, mut gb) = (vec![0.0; 2], vec![0.0; 2]);
+        let la = ea.evaluate(&a, &sa, mi, &da, &q, &mut ga);
+        let lb = eb.evaluate(&b, &sb, mi, &db, &q, &mut gb);
+        assert!(
+            (la - lb).abs() < 1e-12
+                && (ga[0] - gb[0]).abs() < 1e-12
+                && (ga[1] - gb[1]).abs() < 1e-12
+        );
+    }
+    let (mut ta, mut tb, mut s) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]);
+    a.inverse_dynamics(&mut da, &q, &[0.5, -1.0], &[2.0, 3.0], &mut s, &mut ta)
+        .expect("id");
+    b.inverse_dynamics(&mut db, &q, &[0.5, -1.0], &[2.0, 3.0], &mut s, &mut tb)
+        .expect("id");
+    assert!(
+        (ta[0] - tb[0]).abs() < 1e-12 && (ta[1] - tb[1]).abs() < 1e-12,
+        "{ta:?} vs {tb:?}"
+    );
+}
