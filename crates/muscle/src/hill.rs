@@ -124,9 +124,9 @@ impl Thelen2003 {
     }
 
     /// The compliant-tendon isometric equilibrium at activation `a` and musculotendon length
-    /// `l_mt` (m): the fiber length where fiber and tendon forces balance, found by bisection
-    /// on the fiber lengths that keep the tendon at or above its slack length. A unit shorter
-    /// than its slack tendon exerts no force.
+    /// `l_mt` (m): the fiber length where fiber and tendon forces balance, found by regula
+    /// falsi (Illinois) on the fiber lengths that keep the tendon at or above its slack
+    /// length. A unit shorter than its slack tendon exerts no force.
     pub fn isometric_equilibrium(&self, a: f64, l_mt: f64) -> Equilibrium {
         let (lo, ls) = (self.optimal_fiber_length, self.tendon_slack_length);
         let w = lo * self.pennation_angle_at_optimal.sin();
@@ -156,12 +156,43 @@ impl Thelen2003 {
                 pennation: self.pennation(hi_m),
             };
         }
-        for _ in 0..200 {
-            let mid = 0.5 * (lo_m + hi_m);
-            if self.imbalance(mid, a, l_mt) > 0.0 {
-                hi_m = mid;
+        // Regula falsi with the Illinois modification on the bracket [lo_m, hi_m], where the
+        // imbalance goes from negative to positive.
+        let mut f_lo = self.imbalance(lo_m, a, l_mt);
+        let mut f_hi = self.imbalance(hi_m, a, l_mt);
+        let tol = 1e-10 * self.max_isometric_force;
+        let mut side = 0i8;
+        for _ in 0..100 {
+            let x = if f_hi > f_lo {
+                (lo_m * f_hi - hi_m * f_lo) / (f_hi - f_lo)
             } else {
-                lo_m = mid;
+                0.5 * (lo_m + hi_m)
+            };
+            let x = if x > lo_m && x < hi_m {
+                x
+            } else {
+                0.5 * (lo_m + hi_m)
+            };
+            let fx = self.imbalance(x, a, l_mt);
+            if fx.abs() <= tol {
+                lo_m = x;
+                hi_m = x;
+                break;
+            }
+            if fx > 0.0 {
+                hi_m = x;
+                f_hi = fx;
+                if side == 1 {
+                    f_lo *= 0.5;
+                }
+                side = 1;
+            } else {
+                lo_m = x;
+                f_lo = fx;
+                if side == -1 {
+                    f_hi *= 0.5;
+                }
+                side = -1;
             }
             if hi_m - lo_m <= 1e-15 * lo {
                 break;

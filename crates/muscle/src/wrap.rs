@@ -231,6 +231,11 @@ impl WrapSurface {
             return None;
         }
         let c = closest_to_origin(a, b);
+        if !(c.length() < r)
+            && (self.quadrant == Quadrant::All || self.quadrant.allows(c.extend(0.0)))
+        {
+            return None;
+        }
         let ways = circle_wraps(a, b, r);
         let (la, lb) = (
             (a.length_squared() - r * r).sqrt(),
@@ -281,6 +286,10 @@ impl WrapSurface {
             return None;
         }
         let c = closest_to_origin(a, b);
+        let inside = c.length() < 1.0;
+        if !inside && (self.quadrant == Quadrant::All || self.quadrant.allows(c * radii)) {
+            return None;
+        }
         // The plane of a, b and the centre; when they are collinear, any plane holding the
         // line (the one closest to the quadrant's axis, or z).
         let mut n = a.cross(b);
@@ -299,21 +308,35 @@ impl WrapSurface {
         let n = n.normalize();
         let e2 = n.cross(e1);
         let to2 = |v: DVec3| DVec2::new(v.dot(e1), v.dot(e2));
-        let to3 = |v: DVec2| e1 * v.x + e2 * v.y;
         let ways = circle_wraps(to2(a), to2(b), 1.0);
+        // The mapped arc x(t) = R (e1 cos t + e2 sin t), R = diag(radii): its speed is
+        // sqrt(A sin^2 t - 2 B sin t cos t + C cos^2 t) with the constants below.
+        let (r1, r2) = (e1 * radii, e2 * radii);
+        let (ca, cb, cc) = (r1.length_squared(), r1.dot(r2), r2.length_squared());
         let path = |k: usize| {
             let (start, sweep) = ways[k];
-            let point = |t: f64| to3(DVec2::new(t.cos(), t.sin())) * radii;
+            let point = |t: f64| r1 * t.cos() + r2 * t.sin();
             let t1 = point(start);
             let t2 = point(start + sweep);
-            // Length of the mapped arc: Simpson's rule on 64 intervals of the angle.
-            let steps = 64;
+            // Simpson's rule on 32 intervals of the angle; sines and cosines by rotation.
+            let steps = 32;
             let h = sweep / steps as f64;
-            let speed = |t: f64| (to3(DVec2::new(-t.sin(), t.cos())) * radii).length();
-            let mut s = speed(start) + speed(start + sweep);
-            for i in 1..steps {
-                let w = if i % 2 == 1 { 4.0 } else { 2.0 };
-                s += w * speed(start + h * i as f64);
+            let (sh, ch) = h.sin_cos();
+            let (mut si, mut co) = start.sin_cos();
+            let mut s = 0.0;
+            for i in 0..=steps {
+                let speed = (ca * si * si - 2.0 * cb * si * co + cc * co * co)
+                    .max(0.0)
+                    .sqrt();
+                let w = if i == 0 || i == steps {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                s += w * speed;
+                (si, co) = (si * ch + co * sh, co * ch - si * sh);
             }
             let surface_length = (s * h / 3.0).abs();
             (
