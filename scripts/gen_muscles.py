@@ -26,12 +26,23 @@ left side. Frame conventions of the sources:
   joint-to-joint axis onto ours.
 * Conditional path points are kept when active at the source's zero coordinates; moving path
   points are fixed at their value at zero (the path is then piecewise straight with fixed via
-  points, so the tendon-excursion identity holds exactly). Wrap surfaces are not modelled.
+  points, so the tendon-excursion identity holds exactly).
+* Wrap surfaces: arm26's elbow cylinder TRI (on the humerus), over which the three triceps heads
+  and brachialis wrap, read from data/opensim/arm26.osim (opensim-core's copy of the same
+  model): centre, axis and reference x axis mapped like humerus points and directions; its
+  radius and length in the source's size. arm26 lets every path wrap either way ("all");
+  ours hold brachialis to the cylinder's anterior half (+x) and the triceps to its posterior
+  half (-x), where the muscles pass the elbow: our elbow axis is not arm26's, and at full
+  extension brachialis's insertion lies 4 mm behind the cylinder's axis, where "all" would
+  send the shorter path round the back and make brachialis an extensor. The shoulder's
+  ellipsoids and the glenoid cylinder are not transferred (our shoulder girdle differs from
+  arm26's fixed base).
 """
 import csv
 import json
 import math
 import sys
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 DATA = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parent.parent / "data"
@@ -317,6 +328,53 @@ def map_arm26(muscle, body, p, last):
 GH_FIT = None
 
 
+def body_fixed_xyz(a):
+    """Rows of Rx(a0) Ry(a1) Rz(a2)."""
+    cx, sx, cy, sy, cz, sz = (math.cos(a[0]), math.sin(a[0]), math.cos(a[1]), math.sin(a[1]),
+                              math.cos(a[2]), math.sin(a[2]))
+    rx = ((1, 0, 0), (0, cx, -sx), (0, sx, cx))
+    ry = ((cy, 0, sy), (0, 1, 0), (-sy, 0, cy))
+    rz = ((cz, -sz, 0), (sz, cz, 0), (0, 0, 1))
+    mul = lambda a, b: tuple(tuple(sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)) for i in range(3))
+    return mul(mul(rx, ry), rz)
+
+
+def arm26_wraps():
+    """{muscle: [wrap dict]} for the humerus cylinders of data/opensim/arm26.osim."""
+    root = ET.parse(DATA / "opensim" / "arm26.osim").getroot()
+    cylinders = {}
+    for body in root.iter("Body"):
+        for w in body.iter("WrapCylinder"):
+            nums = lambda tag: [float(v) for v in w.find(tag).text.split()]
+            cylinders[w.get("name")] = dict(body=body.get("name"), rotation=nums("xyz_body_rotation"),
+                                            translation=nums("translation"), radius=nums("radius")[0],
+                                            length=nums("length")[0], quadrant=w.find("quadrant").text.strip())
+    out = {}
+    for m in root.iter("Thelen2003Muscle"):
+        for pw in m.iter("PathWrap"):
+            c = cylinders.get(pw.find("wrap_object").text.strip())
+            if c is None or c["body"] != "r_humerus":
+                continue
+            r = body_fixed_xyz(c["rotation"])
+            column = lambda j: tuple(r[i][j] for i in range(3))
+            att, centre = map_arm26(m.get("name"), "r_humerus", tuple(c["translation"]), False)
+            rng = [int(v) for v in pw.find("range").text.split()]
+            out.setdefault(m.get("name"), []).append({
+                "name": pw.find("wrap_object").text.strip(),
+                "attachment": att,
+                "offset_m": [round(v, 6) for v in centre],
+                "axis": [round(v, 6) for v in rot(R_UPPER_ARM, osim(column(2)))],
+                "x_axis": [round(v, 6) for v in rot(R_UPPER_ARM, osim(column(0)))],
+                "radius_m": c["radius"],
+                "length_m": c["length"],
+                # Anterior (+x) for brachialis, posterior (-x) for the triceps (see the
+                # module docstring).
+                "quadrant": "x" if m.get("name") == "BRA" else "-x",
+                "range": rng,
+            })
+    return out
+
+
 def map_das(body, p):
     if body == "scapula_r":
         w, t, _, _ = GH_FIT
@@ -345,6 +403,8 @@ def main():
     print("DAS4 humerus in scapula: w = (%.4f, %.4f, %.4f) rad, t = (%.4f, %.4f, %.4f) m, rms %.4f m over %d elements" % (*GH_FIT[0], *GH_FIT[1], GH_FIT[2], GH_FIT[3]))
     out = []
 
+    wraps = arm26_wraps()
+
     def emit(model, name, group, mapper):
         m = muscles[(model, name)]
         pts = sorted(points[(model, name)], key=lambda r: int(r["point_index"]))
@@ -364,6 +424,7 @@ def main():
             "tendon_slack_length_m": float(m["tendon_slack_length_m"]),
             "pennation_rad": float(m["pennation_at_optimal_rad"]),
             "path": path,
+            **({"wraps": wraps[name]} if model == "arm26" and name in wraps else {}),
         })
 
     for name in LEG:
@@ -389,7 +450,7 @@ def main():
             "Joint centres in the source bodies: gait2392 hip, knee (at 0 deg), ankle, subtalar and mtp locations; arm26 shoulder (in the base frame) and elbow; MoBL-ARMS radius-in-ulna, wrist and hand offsets (see scripts/gen_muscles.py).",
             "DAS4 gives no glenohumeral position in its scapula frame: the humerus pose there (rotation vector w, offset t) was fitted to the lengths of the %d scapulohumeral elements (l_opt cos(pennation) + l_ts with the arm hanging): w = (%.4f, %.4f, %.4f) rad, t = (%.4f, %.4f, %.4f) m, rms length error %.4f m. Scapula points move with our clavicle DOF." % (GH_FIT[3], *GH_FIT[0], *GH_FIT[1], GH_FIT[2]),
             "DAS4 thorax points are placed from our 'sternum' point (DAS4's thorax origin is the incisura jugularis) and scaled by the upper-arm length ratio (the tables give no thorax size).",
-            "Conditional path points are kept when active at the source's zero coordinates and moving points are fixed at their value there; wrap surfaces are not modelled. Paths are piecewise straight through fixed points, so r = -dL/dq is exact.",
+            "Conditional path points are kept when active at the source's zero coordinates and moving points are fixed at their value there. Paths are piecewise straight through fixed points, except over a wrap surface: arm26's elbow cylinder TRI (from opensim-core's arm26.osim, data/opensim), over which the triceps and brachialis wrap as a helix, the shortest path; r = -dL/dq stays exact. The shoulder ellipsoids are not transferred.",
             "Not included: the shoulder-girdle muscles (trapezius, rhomboids, serratus anterior, levator scapulae, pectoralis minor), the clavicular deltoid and pectoralis (DAS4 clavicle frame pose unknown), finger muscles, back and abdominal muscles. The pronation axis of our forearm is the elbow-to-wrist line, so pronator quadratus and the humeral head of pronator teres get near-zero pronation moment arms.",
             "Fibre and tendon lengths are scaled with the segments; Fmax (600 kPa x PCSA) is not scaled with body size.",
         ],

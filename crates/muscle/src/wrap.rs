@@ -199,7 +199,7 @@ fn choose(
             if !inside && closest_allowed {
                 return None;
             }
-            let ok: Vec<bool> = (0..2).map(|k| quadrant.allows(midpoint(k))).collect();
+            let ok = [quadrant.allows(midpoint(0)), quadrant.allows(midpoint(1))];
             match (ok[0], ok[1]) {
                 (true, false) => Some(0),
                 (false, true) => Some(1),

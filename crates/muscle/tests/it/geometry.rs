@@ -317,3 +317,62 @@ fn a_muscle_serialises_its_side_as_before() {
         assert_eq!(v["side"], name, "{v}");
     }
 }
+
+/// The elbow moment arms of arm26's muscles on our arm, which wrap arm26's elbow cylinder:
+/// brachialis flexes over the whole elbow range (without the wrap its line crosses the elbow
+/// axis near full extension), and the triceps heads are within 10 % of arm26's own moment
+/// arms in OpenSim 4.6 at 90 and 130 degrees (`data/opensim/opensim_arm26_moment_arms.csv`),
+/// scaled as the set scales arm26's points: by our upper arm's length over arm26's.
+#[test]
+fn elbow_moment_arms_follow_the_wrap_cylinder() {
+    let model = human_p50m();
+    let set = MuscleSet::standard(&model).expect("loads");
+    let elbow = model.dof_index("r_elbow_flexion").expect("dof");
+    let (lo, hi) = (model.lower[elbow].max(0.0), model.upper[elbow]);
+    let at = |deg: f64, name: &str| {
+        let mut q = model.zero_posture();
+        q[elbow] = deg.to_radians();
+        arm_of(&model, &set, &q, name, "r_elbow_flexion")
+    };
+    for k in 0..=60 {
+        let deg = (lo + (hi - lo) * k as f64 / 60.0).to_degrees();
+        let r = at(deg, "r_BRA");
+        assert!(r > 0.0, "brachialis at {deg:.1} deg: {r:.5} m");
+    }
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/opensim/opensim_arm26_moment_arms.csv"
+    ))
+    .expect("OpenSim's moment arms");
+    let asset: serde_json::Value =
+        serde_json::from_str(muscle::geometry::STANDARD_ASSET).expect("asset");
+    let source_length = asset["attachments"]["upper_arm"]["source_length_m"]
+        .as_f64()
+        .expect("length");
+    let point = |n: &str| {
+        let p = &model.points[model.point_index(n).expect("point")];
+        model.world_from_joint_zero[p.joint].transform_point3(p.point_in_joint)
+    };
+    let scale = (point("r_shoulder") - point("r_elbow")).length() / source_length;
+    let mut checked = 0;
+    for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let deg: f64 = f[0].parse().expect("angle");
+        if !(f[1].starts_with("TRI") && (deg == 90.0 || deg == 130.0)) {
+            continue;
+        }
+        let theirs: f64 = scale * f[3].parse::<f64>().expect("moment arm");
+        let ours = at(deg, &format!("r_{}", f[1]));
+        println!(
+            "{} at {deg} deg: ours {ours:.5} m, arm26 scaled by {scale:.3}: {theirs:.5} m",
+            f[1]
+        );
+        assert!(
+            ((ours - theirs) / theirs).abs() < 0.10,
+            "{} at {deg} deg: {ours:.5} m against arm26's {theirs:.5} m",
+            f[1]
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 6);
+}

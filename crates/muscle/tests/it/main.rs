@@ -6,5 +6,7 @@ mod fem;
 #[cfg(feature = "fem")]
 mod fem_prediction;
 mod geometry;
+mod hill;
 mod posture;
 mod static_opt;
+mod wrap;

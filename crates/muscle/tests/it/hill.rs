@@ -1,0 +1,73 @@
+//! Thelen (2003) curves: their defining identities, and the isometric equilibrium balances
+//! fiber and tendon.
+
+use muscle::hill::{Thelen2003, force_velocity_sigmoid};
+
+fn muscle() -> Thelen2003 {
+    Thelen2003 {
+        max_isometric_force: 800.0,
+        optimal_fiber_length: 0.13,
+        tendon_slack_length: 0.14,
+        pennation_angle_at_optimal: 0.2,
+        max_contraction_velocity: 10.0,
+        fmax_tendon_strain: 0.033,
+        fmax_muscle_strain: 0.6,
+        kshape_active: 0.5,
+        kshape_passive: 4.0,
+    }
+}
+
+#[test]
+fn curves_have_their_defining_values() {
+    let m = muscle();
+    assert_eq!(m.active_force_length(1.0), 1.0);
+    assert!((m.active_force_length(1.5) - (-0.25f64 / 0.5).exp()).abs() < 1e-15);
+    // Passive: exp(k (l - 1) / e0) / exp(k) reaches 1 at l = 1 + e0, then continues linearly.
+    assert!((m.passive_force_length(1.6) - 1.0).abs() < 1e-12);
+    let slope = (m.passive_force_length(1.7) - m.passive_force_length(1.65)) / 0.05;
+    assert!((slope - 4.0 / 0.6).abs() < 1e-9);
+    // Tendon: 0.001 (1 + e) when slack, F_toe + 0.001 (1 + e) at the end of the toe region,
+    // continuous there.
+    assert!((m.tendon_force_strain(-0.01) - 0.001 * 0.99).abs() < 1e-15);
+    let e_toe = 0.609 * 0.033;
+    let below = m.tendon_force_strain(e_toe - 1e-12);
+    let above = m.tendon_force_strain(e_toe + 1e-12);
+    assert!(
+        (below - above).abs() < 1e-9 && (below - (0.333333 + 0.001 * (1.0 + e_toe))).abs() < 1e-9
+    );
+    // Pennation at constant thickness: l sin(a) = l_o sin(a_o).
+    let a = m.pennation(0.11);
+    assert!((0.11 * a.sin() - 0.13 * 0.2f64.sin()).abs() < 1e-15);
+    assert_eq!(force_velocity_sigmoid(0.04), 0.9);
+}
+
+#[test]
+fn the_isometric_equilibrium_balances_fiber_and_tendon() {
+    let m = muscle();
+    for l_mt in [0.2, 0.25, 0.27, 0.3, 0.33] {
+        for a in [0.0, 0.3, 1.0] {
+            let e = m.isometric_equilibrium(a, l_mt);
+            let n = e.fiber_length / m.optimal_fiber_length;
+            let fiber = 800.0
+                * (a * m.active_force_length(n) + m.passive_force_length(n))
+                * e.pennation.cos();
+            assert!(
+                (fiber - e.tendon_force).abs() < 1e-6,
+                "l_mt {l_mt} a {a}: fiber {fiber} tendon {}",
+                e.tendon_force
+            );
+            let l_t = l_mt - e.fiber_length * e.pennation.cos();
+            assert!(l_t >= m.tendon_slack_length - 1e-12);
+        }
+    }
+    assert_eq!(
+        m.isometric_equilibrium(1.0, 0.1).tendon_force,
+        0.0,
+        "shorter than the slack tendon"
+    );
+    assert_eq!(m.isometric_equilibrium(1.0, f64::NAN).tendon_force, 0.0);
+    // The capacity is the full-activation equilibrium times the velocity factor.
+    let iso = m.isometric_equilibrium(1.0, 0.27).tendon_force;
+    let v = -0.2f64.cos() * 0.1 / (10.0 * 0.13);
+    assert!((m.capacity(0.27, 0.1) - iso * force_velocity_sigmoid(v)).abs() < 1e-9);
+}
