@@ -45,4 +45,21 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);
+criterion_main!(benches, path_benches);
+
+fn paths(c: &mut Criterion) {
+    let model = OsimModel::load(&data("arm26.osim")).expect("model");
+    let set = osim::paths::PathSet::new(&model).expect("paths");
+    let mut eval = osim::paths::PathEvaluator::default();
+    let mut d = skeleton::Data::new(&model.model);
+    let q = [0.0, 0.8];
+    skeleton::kinematics::forward_kinematics(&model.model, &mut d, &q).expect("fk");
+    let mut dl = vec![0.0; 2];
+    for m in 0..model.document.muscles.len() {
+        let name = format!("path {}", model.document.muscles[m].name);
+        c.bench_function(&name, |b| {
+            b.iter(|| eval.evaluate(&model, &set, m, &d, &q, &mut dl))
+        });
+    }
+}
+criterion_group!(path_benches, paths);

@@ -4,7 +4,8 @@
 //! The path at a posture is built as OpenSim builds it: the active points in order, then each
 //! wrap of the muscle in turn, over the segments within its point range (including tangent
 //! points of wraps placed before it), takes the segment whose wrapping adds the least length
-//! and inserts its two tangent points; the whole set is repeated until the length settles.
+//! and inserts its two tangent points; with several wraps the whole set is repeated until the
+//! length changes by less than 0.5 mm (at most 8 passes), as OpenSim does.
 //! The derivative `dL/dq` holds each tangent point fixed on its wrap surface's body (the
 //! envelope theorem for a shortest path; it is also the generalized force per newton of
 //! tension that the path applies to the bodies). A moment arm is `-dL/dq`.
@@ -262,7 +263,9 @@ impl PathEvaluator {
         }
         if !path.wraps.is_empty() {
             let mut last = f64::INFINITY;
-            for _round in 0..20 {
+            // As OpenSim: one pass for one wrap; with several, passes until the length
+            // changes by less than 0.5 mm, at most 8.
+            for _round in 0..8 {
                 for &(wi, first, lastp) in &path.wraps {
                     self.anchors.retain(|a| a.wrap != wi);
                     let placed = &set.wraps[wi];
@@ -309,7 +312,7 @@ impl PathEvaluator {
                     }
                 }
                 let l = total_length(&self.anchors);
-                if path.wraps.len() == 1 || (l - last).abs() < 1e-12 {
+                if path.wraps.len() == 1 || (l - last).abs() < 5e-4 {
                     break;
                 }
                 last = l;

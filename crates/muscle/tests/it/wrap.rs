@@ -147,3 +147,51 @@ fn misses_and_inside_points_do_not_wrap_and_quadrants_hold_their_side() {
     assert_eq!(Quadrant::parse("all"), Some(Quadrant::All));
     assert_eq!(Quadrant::parse("w"), None);
 }
+
+/// An ellipsoid with equal semi-axes wraps as the sphere does (OpenSim's wrapping plane then
+/// holds the centre), and only a segment that pierces an ellipsoid wraps it, whatever its
+/// quadrant.
+#[test]
+fn a_round_ellipsoid_wraps_as_the_sphere() {
+    let sphere = WrapSurface {
+        shape: WrapShape::Sphere { radius: 0.03 },
+        quadrant: Quadrant::All,
+    };
+    let round = WrapSurface {
+        shape: WrapShape::Ellipsoid {
+            radii: DVec3::splat(0.03),
+        },
+        quadrant: Quadrant::All,
+    };
+    for (p1, p2) in [
+        (DVec3::new(0.1, 0.005, 0.0), DVec3::new(-0.1, 0.0, 0.004)),
+        (
+            DVec3::new(0.06, -0.02, 0.05),
+            DVec3::new(-0.07, 0.01, -0.02),
+        ),
+    ] {
+        let (a, b) = (
+            sphere.wrap(p1, p2).expect("wraps"),
+            round.wrap(p1, p2).expect("wraps"),
+        );
+        assert!(
+            (a.t1 - b.t1).length() < 1e-9 && (a.t2 - b.t2).length() < 1e-9,
+            "{a:?} vs {b:?}"
+        );
+        assert!((a.surface_length - b.surface_length).abs() < 1e-9);
+    }
+    let held = WrapSurface {
+        shape: WrapShape::Ellipsoid {
+            radii: DVec3::new(0.03, 0.02, 0.025),
+        },
+        quadrant: Quadrant::Half { axis: 1, sign: 1 },
+    };
+    assert!(
+        held.wrap(DVec3::new(0.1, -0.05, 0.0), DVec3::new(-0.1, -0.05, 0.0))
+            .is_none()
+    );
+    let w = held
+        .wrap(DVec3::new(0.1, -0.005, 0.0), DVec3::new(-0.1, -0.005, 0.0))
+        .expect("pierces");
+    assert!(w.t1.y > 0.0 && w.t2.y > 0.0, "held on +y: {w:?}");
+}

@@ -77,6 +77,11 @@ fn moment_arms_match_opensim_over_the_elbow_range() {
         worst = worst
             .max((-dl[elbow] - re).abs())
             .max((-dl[shoulder] - rs).abs());
+        assert!(
+            (l - lo).abs() < 5e-5,
+            "{} at {deg} deg: length {l} against OpenSim's {lo}",
+            r[cm]
+        );
     }
     println!("worst moment-arm difference {worst:.3e} m");
     assert!(
@@ -115,13 +120,14 @@ fn moment_arms_are_minus_the_length_derivative() {
                 };
                 let fd = (lq(h) - lq(-h)) / (2.0 * h);
                 let name = &m.document.muscles[mi].name;
-                // BIClong and TRIlong wrap ellipsoids (BIClonghh, TRIlonghh), whose plane
-                // section through the centre is not the geodesic: there the derivative with
-                // the tangent points held on the surface's body differs from -dL/dq (up to
-                // 5.4e-4 m, BIClong about the shoulder; OpenSim's own ellipsoid wrap differs
-                // by 2.6e-4 m). Point paths and the cylinder's helix are exact.
+                // BIClong and TRIlong wrap ellipsoids (BIClonghh, TRIlonghh) the way OpenSim
+                // does, on a plane section that is not the geodesic: there the derivative
+                // with the tangent points held on the surface's body (what OpenSim's forces
+                // and moment arms use) differs from -dL/dq, by up to 3.4e-4 m here (BIClong
+                // about the shoulder; OpenSim's own difference at the zero pose is 2.6e-4 m,
+                // ours 2.6e-4 m). Point paths and the cylinder's helix are exact.
                 let tol = if name == "BIClong" || name == "TRIlong" {
-                    1e-3
+                    5e-4
                 } else {
                     1e-7
                 };

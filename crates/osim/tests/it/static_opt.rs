@@ -140,11 +140,46 @@ fn static_optimization_with_thelen_physiology_matches_opensim() {
             *a < 0.005,
             "{l}: activation {a:.2e} from OpenSim's (0.005 accepted)"
         );
-        // OpenSim's test accepts 1 N for this model; that is not reached yet (up to 2.4 N,
-        // BRA): OpenSim's ellipsoid wrap (BIClonghh) places its tangent points so that its
-        // force-based shoulder moment arm of BIClong is 2.6e-4 m below its own -dL/dq, while
-        // ours follows -dL/dq; the 1.2 % difference moves 0.02 N m of shoulder torque.
-        // Bounded here by the 5 N OpenSim accepts for its Millard-muscle reference.
-        assert!(*f < 5.0, "{l}: force {f:.2e} N from OpenSim's");
+        // OpenSim's test accepts 1 N; brachialis (2.4 N) and the short biceps (1.4 N) differ
+        // more, because OpenSim's optimizer stops short of the optimum (below): its
+        // activations satisfy our torque equations but cost more.
+        assert!(*f < 2.5, "{l}: force {f:.2e} N from OpenSim's");
     }
+    // The same problem: OpenSim's activations, put into our model's torque equations (moment
+    // arms with the wraps, Thelen capacities, inverse dynamics), produce the required
+    // torques within 1e-4 N m at every row ...
+    let mut so = osim::analysis::StaticOptimizer::new(
+        &m,
+        StaticOptimizationOptions {
+            muscle_physiology: true,
+        },
+    )
+    .expect("so");
+    let (mut a, mut produced) = (vec![0.0; 6], vec![0.0; 2]);
+    let mut worst_residual: f64 = 0.0;
+    for (k, r) in mo.rows_between(0.25, 0.75).enumerate() {
+        let (q, qd, qdd) = mo.row(r);
+        so.solve_frame(&m, q, qd, qdd, &mut a).expect("frame");
+        let theirs: Vec<f64> = result
+            .muscles
+            .iter()
+            .map(|n| act.value(k, act.column(n).expect("column")))
+            .collect();
+        so.produced(&theirs, &mut produced);
+        for j in 0..2 {
+            worst_residual = worst_residual.max((so.torques[j] - produced[j]).abs());
+        }
+        // ... and ours, exact, never cost more.
+        let cost = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>();
+        assert!(
+            cost(&a) <= cost(&theirs) + 1e-9,
+            "row {k}: sum a^2 {} against OpenSim's {}",
+            cost(&a),
+            cost(&theirs)
+        );
+    }
+    assert!(
+        worst_residual < 1e-4,
+        "OpenSim's activations leave {worst_residual:.2e} N m in our torque equations"
+    );
 }

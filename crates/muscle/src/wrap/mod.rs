@@ -10,10 +10,11 @@
 //!   proportion to the unrolled length;
 //! - sphere: the shortest path, on the great circle in the plane of `p1`, `p2` and the
 //!   centre;
-//! - ellipsoid: the section of the ellipsoid by the plane of `p1`, `p2` and the centre,
-//!   found as the sphere's solution under the affine map that takes the ellipsoid to the unit
-//!   sphere (tangency is affine-invariant); the curve length is integrated along the mapped
-//!   arc. This is a plane-section approximation of the geodesic.
+//! - ellipsoid: the section of the ellipsoid by the plane OpenSim's `WrapEllipsoid` chooses
+//!   (through `p1`, `p2` and a point of the surface set by its "hybrid" method, as the
+//!   private `ellipsoid` module describes), with exact tangent points in that plane: a plane-section approximation
+//!   of the geodesic, kept so that imported OpenSim models produce OpenSim's paths. Only a
+//!   segment that pierces an ellipsoid wraps it.
 //!
 //! Quadrants: `All`, or a half-space `+x`, `-x`, `+y`, `-y`, `+z`, `-z` of the surface frame on
 //! which the wrapped path must lie. With `All` a segment that misses the surface does not
@@ -27,6 +28,8 @@
 
 // Comparisons are written negated where NaN must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+mod ellipsoid;
 
 use glam::{DVec2, DVec3};
 
@@ -220,7 +223,7 @@ impl WrapSurface {
         }
         match self.shape {
             WrapShape::Cylinder { radius, length } => self.wrap_cylinder(p1, p2, radius, length),
-            WrapShape::Sphere { radius } => self.wrap_ellipsoid(p1, p2, DVec3::splat(radius)),
+            WrapShape::Sphere { radius } => self.wrap_sphere(p1, p2, radius),
             WrapShape::Ellipsoid { radii } => self.wrap_ellipsoid(p1, p2, radii),
         }
     }
@@ -279,15 +282,14 @@ impl WrapSurface {
         Some(w)
     }
 
-    fn wrap_ellipsoid(&self, p1: DVec3, p2: DVec3, radii: DVec3) -> Option<Wrap> {
-        // Map to the unit sphere.
-        let (a, b) = (p1 / radii, p2 / radii);
+    fn wrap_sphere(&self, p1: DVec3, p2: DVec3, radius: f64) -> Option<Wrap> {
+        let (a, b) = (p1 / radius, p2 / radius);
         if a.length() <= 1.0 || b.length() <= 1.0 {
             return None;
         }
         let c = closest_to_origin(a, b);
         let inside = c.length() < 1.0;
-        if !inside && (self.quadrant == Quadrant::All || self.quadrant.allows(c * radii)) {
+        if !inside && (self.quadrant == Quadrant::All || self.quadrant.allows(c)) {
             return None;
         }
         // The plane of a, b and the centre; when they are collinear, any plane holding the
@@ -305,45 +307,17 @@ impl WrapSurface {
             }
         }
         let e1 = a.normalize();
-        let n = n.normalize();
-        let e2 = n.cross(e1);
+        let e2 = n.normalize().cross(e1);
         let to2 = |v: DVec3| DVec2::new(v.dot(e1), v.dot(e2));
         let ways = circle_wraps(to2(a), to2(b), 1.0);
-        // The mapped arc x(t) = R (e1 cos t + e2 sin t), R = diag(radii): its speed is
-        // sqrt(A sin^2 t - 2 B sin t cos t + C cos^2 t) with the constants below.
-        let (r1, r2) = (e1 * radii, e2 * radii);
-        let (ca, cb, cc) = (r1.length_squared(), r1.dot(r2), r2.length_squared());
         let path = |k: usize| {
             let (start, sweep) = ways[k];
-            let point = |t: f64| r1 * t.cos() + r2 * t.sin();
-            let t1 = point(start);
-            let t2 = point(start + sweep);
-            // Simpson's rule on 32 intervals of the angle; sines and cosines by rotation.
-            let steps = 32;
-            let h = sweep / steps as f64;
-            let (sh, ch) = h.sin_cos();
-            let (mut si, mut co) = start.sin_cos();
-            let mut s = 0.0;
-            for i in 0..=steps {
-                let speed = (ca * si * si - 2.0 * cb * si * co + cc * co * co)
-                    .max(0.0)
-                    .sqrt();
-                let w = if i == 0 || i == steps {
-                    1.0
-                } else if i % 2 == 1 {
-                    4.0
-                } else {
-                    2.0
-                };
-                s += w * speed;
-                (si, co) = (si * ch + co * sh, co * ch - si * sh);
-            }
-            let surface_length = (s * h / 3.0).abs();
+            let point = |t: f64| (e1 * t.cos() + e2 * t.sin()) * radius;
             (
                 Wrap {
-                    t1,
-                    t2,
-                    surface_length,
+                    t1: point(start),
+                    t2: point(start + sweep),
+                    surface_length: radius * sweep.abs(),
                 },
                 point(start + 0.5 * sweep),
             )
@@ -351,11 +325,15 @@ impl WrapSurface {
         let paths = [path(0), path(1)];
         let k = choose(
             self.quadrant,
-            c.length() < 1.0,
-            self.quadrant.allows(c * radii),
+            inside,
+            self.quadrant.allows(c),
             |k| paths[k].1,
             |k| paths[k].0.total_length(p1, p2),
         )?;
         Some(paths[k].0)
+    }
+
+    fn wrap_ellipsoid(&self, p1: DVec3, p2: DVec3, radii: DVec3) -> Option<Wrap> {
+        ellipsoid::wrap(p1, p2, radii, self.quadrant)
     }
 }
