@@ -87,18 +87,6 @@ fn closest_on_ellipse(a: f64, b: f64, u: f64, v: f64) -> (f64, f64) {
 /// Closest point of the ellipsoid with semi-axes `a` to `u`; with `axis`, within the
 /// coordinate plane of that axis (its coordinate kept).
 fn closest_on_ellipsoid(a: DVec3, u: DVec3, axis: Option<usize>) -> DVec3 {
-    closest_on_ellipsoid_from(a, u, axis, None).0
-}
-
-/// [`closest_on_ellipsoid`], with the Newton iteration of the general case started from
-/// `start` when given (else from `t = 0` inside, `t = max(a) |u|` outside); returns the point
-/// and the multiplier reached (`None` for the coordinate-plane cases).
-fn closest_on_ellipsoid_from(
-    a: DVec3,
-    u: DVec3,
-    axis: Option<usize>,
-    start: Option<f64>,
-) -> (DVec3, Option<f64>) {
     let axis = axis.or_else(|| {
         let mut best: Option<(usize, f64)> = None;
         for i in 0..3 {
@@ -114,26 +102,24 @@ fn closest_on_ellipsoid_from(
     match axis {
         Some(0) => {
             let (y, z) = closest_on_ellipse(a.y, a.z, u.y, u.z);
-            (DVec3::new(u.x, y, z), None)
+            DVec3::new(u.x, y, z)
         }
         Some(1) => {
             let (z, x) = closest_on_ellipse(a.z, a.x, u.z, u.x);
-            (DVec3::new(x, u.y, z), None)
+            DVec3::new(x, u.y, z)
         }
         Some(_) => {
             let (x, y) = closest_on_ellipse(a.x, a.y, u.x, u.y);
-            (DVec3::new(x, y, u.z), None)
+            DVec3::new(x, y, u.z)
         }
         None => {
             let a2 = a * a;
             let (a2u2, b2v2, c2w2) = (a2.x * u.x * u.x, a2.y * u.y * u.y, a2.z * u.z * u.z);
-            let mut t = start.unwrap_or_else(|| {
-                if (u / a).length_squared() < 1.0 {
-                    0.0
-                } else {
-                    a.max_element() * u.length()
-                }
-            });
+            let mut t = if (u / a).length_squared() < 1.0 {
+                0.0
+            } else {
+                a.max_element() * u.length()
+            };
             for _ in 0..64 {
                 let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
                 let (p2, q2, r2) = (p * p, q * q, r * r);
@@ -151,34 +137,25 @@ fn closest_on_ellipsoid_from(
             }
             // The point of the last multiplier (OpenSim takes that of the one that met the
             // tolerance; after 64 iterations without, the last).
-            let x = DVec3::new(
+            DVec3::new(
                 a2.x * u.x / (t + a2.x),
                 a2.y * u.y / (t + a2.y),
                 a2.z * u.z / (t + a2.z),
-            );
-            (x, Some(t))
+            )
         }
     }
 }
 
 /// The fan: the sum over the chord points `r1 + chord * i / 300`, `i = 1..=298`, of the unit
-/// directions to their closest ellipsoid points. Each sample's Newton iteration starts from
-/// the multiplier extrapolated linearly from the two before it (neighbouring chord points have
-/// nearby multipliers; the iteration converges to the same root as from `t = 0`).
+/// directions to their closest ellipsoid points, each found from `t = 0` as OpenSim's is
+/// (Newton's iteration on the polynomial form can end on a stationary point other than the
+/// closest one; a start from a neighbour's multiplier would sometimes reach a different root,
+/// and so a different fan).
 fn fan_sum(a: DVec3, r1: DVec3, chord: DVec3) -> DVec3 {
     let mut sum = DVec3::ZERO;
-    let (mut t1, mut t2): (Option<f64>, Option<f64>) = (None, None);
     for i in 1..FAN_SAMPLES - 1 {
         let sv = r1 + chord * (i as f64 / FAN_SAMPLES as f64);
-        let start = match (t1, t2) {
-            (Some(a), Some(b)) => Some(2.0 * a - b),
-            (Some(a), None) => Some(a),
-            _ => None,
-        };
-        let (c, t) = closest_on_ellipsoid_from(a, sv, None, start);
-        t2 = t1;
-        t1 = t;
-        sum += (c - sv).normalize_or_zero();
+        sum += (closest_on_ellipsoid(a, sv, None) - sv).normalize_or_zero();
     }
     sum
 }
