@@ -1,7 +1,8 @@
 //! Hill-type muscle-tendon units: the curves of Thelen (2003) in the form of OpenSim's
-//! `Thelen2003Muscle_Deprecated`, the compliant-tendon isometric equilibrium, and the force
-//! a muscle can exert at full activation that static optimization with muscle physiology
-//! scales by the activation.
+//! `Thelen2003Muscle_Deprecated`, the compliant-tendon isometric equilibrium, the Millard
+//! (2012) equilibrium muscle's default curves ([`Millard2012`]), and the force a muscle can
+//! exert at full activation that static optimization with muscle physiology scales by the
+//! activation.
 //!
 //! Normalized quantities: fiber length `l~ = l_M / l_o`, tendon strain
 //! `e = (l_T - l_s) / l_s`, forces in units of the maximum isometric force `F_max`.
@@ -222,4 +223,260 @@ impl Thelen2003 {
 /// `1.8 - 1.8 / (1 + exp((0.04 - v) / 0.18))` of the normalized shortening speed `v`.
 pub fn force_velocity_sigmoid(v: f64) -> f64 {
     1.8 - 1.8 / (1.0 + ((0.04 - v) / 0.18).exp())
+}
+
+/// A quintic Bezier "corner" curve: segments from point to point with given slopes, each
+/// `B(u) = sum_i C(5, i) (1 - u)^(5 - i) u^i P_i` with control points `P0, M0, M0, M1, M1, P1`,
+/// `M0 = P0 + c (X - P0)`, `M1 = P1 + c (X - P1)`, `X` the intersection of the two end
+/// tangents (the midpoint abscissa when they are parallel) and `c = 0.1 + 0.8 curviness`; the
+/// curve of Millard et al. (2013) as OpenSim builds it. Beyond its ends it continues along the
+/// end tangents.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CornerCurve {
+    /// Control points, six per segment: `(x, y)`.
+    segments: Vec<[(f64, f64); 6]>,
+    /// `(x, y, slope)` at the start and at the end.
+    ends: [(f64, f64, f64); 2],
+}
+
+impl CornerCurve {
+    /// The curve through `knots` (`(x, y, slope)`, strictly increasing `x`, at least two)
+    /// with curviness `curviness` in `[0, 1]`; `ends` overrides the values and slopes the
+    /// curve continues with outside (`None`: the end knots').
+    pub fn new(
+        knots: &[(f64, f64, f64)],
+        curviness: f64,
+        ends: Option<[(f64, f64, f64); 2]>,
+    ) -> CornerCurve {
+        let c = 0.1 + 0.8 * curviness;
+        let segments = knots
+            .windows(2)
+            .map(|w| {
+                let ((x0, y0, s0), (x1, y1, s1)) = (w[0], w[1]);
+                let xc = if (s0 - s1).abs() > f64::EPSILON.sqrt() {
+                    (y1 - y0 - x1 * s1 + x0 * s0) / (s0 - s1)
+                } else {
+                    0.5 * (x0 + x1)
+                };
+                let yc = (xc - x1) * s1 + y1;
+                let m0 = (x0 + c * (xc - x0), y0 + c * (yc - y0));
+                let m1 = (x1 + c * (xc - x1), y1 + c * (yc - y1));
+                [(x0, y0), m0, m0, m1, m1, (x1, y1)]
+            })
+            .collect();
+        let first = knots[0];
+        let last = knots[knots.len() - 1];
+        CornerCurve {
+            segments,
+            ends: ends.unwrap_or([first, last]),
+        }
+    }
+
+    fn bezier(p: &[(f64, f64); 6], u: f64, coord: usize) -> f64 {
+        let v = |i: usize| if coord == 0 { p[i].0 } else { p[i].1 };
+        let w = 1.0 - u;
+        let (u2, w2) = (u * u, w * w);
+        w2 * w2 * w * v(0)
+            + 5.0 * w2 * w2 * u * v(1)
+            + 10.0 * w2 * w * u2 * v(2)
+            + 10.0 * w2 * u2 * u * v(3)
+            + 5.0 * w * u2 * u2 * v(4)
+            + u2 * u2 * u * v(5)
+    }
+
+    fn bezier_slope(p: &[(f64, f64); 6], u: f64, coord: usize) -> f64 {
+        let v = |i: usize| if coord == 0 { p[i].0 } else { p[i].1 };
+        let d = |i: usize| v(i + 1) - v(i);
+        let w = 1.0 - u;
+        5.0 * (w * w * w * w * d(0)
+            + 4.0 * w * w * w * u * d(1)
+            + 6.0 * w * w * u * u * d(2)
+            + 4.0 * w * u * u * u * d(3)
+            + u * u * u * u * d(4))
+    }
+
+    /// The curve's value at `x`.
+    pub fn value(&self, x: f64) -> f64 {
+        let [(x0, y0, s0), (x1, y1, s1)] = self.ends;
+        let first = self.segments[0][0].0;
+        let last = self.segments[self.segments.len() - 1][5].0;
+        if !(x >= first) {
+            return if x.is_nan() {
+                f64::NAN
+            } else {
+                y0 + s0 * (x - x0)
+            };
+        }
+        if x >= last {
+            return y1 + s1 * (x - x1);
+        }
+        let seg = self
+            .segments
+            .iter()
+            .find(|p| x < p[5].0)
+            .unwrap_or(&self.segments[self.segments.len() - 1]);
+        // x(u) = x: Newton's method kept inside a bisection bracket (x(u) increases).
+        let (mut lo, mut hi) = (0.0, 1.0);
+        let (xa, xb) = (seg[0].0, seg[5].0);
+        let mut u = ((x - xa) / (xb - xa)).clamp(0.0, 1.0);
+        for _ in 0..100 {
+            let f = Self::bezier(seg, u, 0) - x;
+            if f.abs() <= 1e-15 * (1.0 + x.abs()) {
+                break;
+            }
+            if f > 0.0 {
+                hi = u;
+            } else {
+                lo = u;
+            }
+            let d = Self::bezier_slope(seg, u, 0);
+            let next = u - f / d;
+            u = if d > 0.0 && next > lo && next < hi {
+                next
+            } else {
+                0.5 * (lo + hi)
+            };
+            if hi - lo < 1e-16 {
+                break;
+            }
+        }
+        Self::bezier(seg, u, 1)
+    }
+}
+
+/// Parameters of a Millard (2012) equilibrium muscle-tendon unit with the default curves of
+/// OpenSim 4.6: active force-length through `(0.4441, 0.73, 1, 1.8123)` with plateau slope
+/// 0.8616 (its minimum 0 for a damped fiber, `fiber_damping >= 0.001`, else 0.1), and the
+/// force-velocity curve with slopes 0 / 0.25 / 5 / 0.15 / 0 at `v = -1, -0.9, 0, 0.9, 1`,
+/// eccentric maximum 1.4, curviness 0.6 (concentric) and 0.9 (eccentric); `v` is the fiber's
+/// lengthening speed over `v_max l_o`.
+///
+/// Reference: M. Millard, T. Uchida, A. Seth, S. L. Delp, "Flexing computational muscle:
+/// modeling and simulation of musculotendon dynamics", J. Biomech. Eng. 135 (2013) 021005.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Millard2012 {
+    /// Maximum isometric force `F_max` (N).
+    pub max_isometric_force: f64,
+    /// Optimal fiber length `l_o` (m).
+    pub optimal_fiber_length: f64,
+    /// Tendon slack length `l_s` (m).
+    pub tendon_slack_length: f64,
+    /// Pennation angle at `l_o` (rad).
+    pub pennation_angle_at_optimal: f64,
+    /// Maximum contraction velocity (optimal fiber lengths per second).
+    pub max_contraction_velocity: f64,
+    active_force_length: CornerCurve,
+    force_velocity: CornerCurve,
+}
+
+impl Millard2012 {
+    /// A unit with these parameters and OpenSim's default curves.
+    pub fn new(
+        max_isometric_force: f64,
+        optimal_fiber_length: f64,
+        tendon_slack_length: f64,
+        pennation_angle_at_optimal: f64,
+        max_contraction_velocity: f64,
+        fiber_damping: f64,
+    ) -> Millard2012 {
+        let (x0, x1, x2, x3, slope) = (0.4441, 0.73, 1.0, 1.8123, 0.8616);
+        let ylow = if fiber_damping >= 0.001 { 0.0 } else { 0.1 };
+        let delta = 0.05 * x2;
+        let xs = x2 - delta;
+        let y1 = 1.0 - slope * (xs - x1);
+        let s01 = 1.25 * y1 / (x1 - x0);
+        let (x01, y01) = (x0 + 0.5 * (x1 - x0), 0.5 * y1);
+        let (x1s, y1s) = (x1 + 0.5 * (xs - x1), y1 + 0.5 * (1.0 - y1));
+        let x23 = (x2 + delta) + 0.5 * (x3 - (x2 + delta));
+        let s23 = -1.0 / ((x3 - delta) - (x2 + delta));
+        let active_force_length = CornerCurve::new(
+            &[
+                (x0, ylow, 0.0),
+                (x01, y01, s01),
+                (x1s, y1s, slope),
+                (x2, 1.0, 0.0),
+                (x23, 0.5, s23),
+                (x3, ylow, 0.0),
+            ],
+            1.0,
+            None,
+        );
+        // Force-velocity: the concentric half with curviness 0.6, the eccentric with 0.9.
+        let (fmax_e, s_c, s_near_c, s_iso, s_e, s_near_e) = (1.4, 0.0, 0.25, 5.0, 0.0, 0.15);
+        let y_near_c = 0.5 * s_near_c * 0.1 + 0.5 * s_c * 0.1;
+        let y_near_e = fmax_e - 0.5 * s_near_e * 0.1 - 0.5 * s_e * 0.1;
+        let conc = CornerCurve::new(
+            &[
+                (-1.0, 0.0, s_c),
+                (-0.9, y_near_c, s_near_c),
+                (0.0, 1.0, s_iso),
+            ],
+            0.6,
+            None,
+        );
+        let ecc = CornerCurve::new(
+            &[
+                (0.0, 1.0, s_iso),
+                (0.9, y_near_e, s_near_e),
+                (1.0, fmax_e, s_e),
+            ],
+            0.9,
+            None,
+        );
+        let force_velocity = CornerCurve {
+            segments: conc.segments.into_iter().chain(ecc.segments).collect(),
+            ends: [(-1.0, 0.0, s_c), (1.0, fmax_e, s_e)],
+        };
+        Millard2012 {
+            max_isometric_force,
+            optimal_fiber_length,
+            tendon_slack_length,
+            pennation_angle_at_optimal,
+            max_contraction_velocity,
+            active_force_length,
+            force_velocity,
+        }
+    }
+
+    /// Active force-length multiplier at normalized fiber length `l~`.
+    pub fn active_force_length(&self, l: f64) -> f64 {
+        self.active_force_length.value(l)
+    }
+
+    /// Force-velocity multiplier at normalized lengthening speed `v`.
+    pub fn force_velocity(&self, v: f64) -> f64 {
+        self.force_velocity.value(v)
+    }
+
+    /// The static-optimization capacity with an inextensible tendon at musculotendon length
+    /// `l_mt` (m) and lengthening speed `v_mt` (m/s): `F_max f_L f_V cos(a)` with the fiber
+    /// length of the constant-thickness pennation, `l_M = sqrt(h^2 + (l_mt - l_s)^2)` (`h =
+    /// l_o sin a_o`, the maximum pennation `acos 0.1`), the fiber speed `v_mt cos a`, and no
+    /// passive or damping force; zero at or below the shortest fiber length.
+    pub fn capacity(&self, l_mt: f64, v_mt: f64) -> f64 {
+        let (lo, ls) = (self.optimal_fiber_length, self.tendon_slack_length);
+        let h = lo * self.pennation_angle_at_optimal.sin();
+        let max_pennation = 0.1f64.acos();
+        let pennated_min = if max_pennation > 0.0 && h > 0.0 {
+            h / max_pennation.sin()
+        } else {
+            0.01 * lo
+        };
+        let shortest = (0.4441 * lo).max(pennated_min);
+        let along = l_mt - ls;
+        let l_m = if along >= pennated_min * max_pennation.cos() {
+            (h * h + along * along).sqrt()
+        } else {
+            pennated_min
+        };
+        if !(l_m > shortest) {
+            return 0.0;
+        }
+        let pennation = (h / l_m).clamp(0.0, max_pennation.sin()).asin();
+        let v = v_mt * pennation.cos() / (lo * self.max_contraction_velocity);
+        self.max_isometric_force
+            * self.active_force_length(l_m / lo)
+            * self.force_velocity(v)
+            * pennation.cos()
+    }
 }

@@ -12,12 +12,13 @@
 //! RNEA with the document's gravity), each muscle's path length `L`, its derivative and its
 //! lengthening speed `dL/dt = (dL/dq) qd`; the force per unit activation `F0` is `F_max`, or
 //! with muscle physiology the muscle model's capacity ([`muscle::hill::Thelen2003::capacity`]
-//! for `Thelen2003Muscle_Deprecated`); then `min sum a^2` s.t.
+//! for `Thelen2003Muscle_Deprecated`, [`muscle::hill::Millard2012::capacity`] for
+//! `Millard2012EquilibriumMuscle`); then `min sum a^2` s.t.
 //! `sum_i (-dL_i/dq_j) F0_i a_i = tau_j` for every coordinate `j` and
 //! `min_control <= a <= max_control`, solved exactly by the nlp crate's active-set QP. The
 //! reported force of a muscle is `a F0`. Only the exponent 2 is offered.
 
-use muscle::hill::Thelen2003;
+use muscle::hill::{Millard2012, Thelen2003};
 use nlp::qp::{QpHessian, QpProblem, QpSolver, QpStart, QpStatus};
 use skeleton::Data;
 
@@ -171,6 +172,17 @@ pub struct StaticOptimizationResult {
     pub infeasible_rows: Vec<usize>,
 }
 
+/// The force per unit activation of one muscle.
+#[derive(Debug, Clone)]
+enum Capacity {
+    /// `F_max` (no muscle physiology).
+    MaxIsometric,
+    /// `Thelen2003Muscle_Deprecated`'s capacity.
+    Thelen(Thelen2003),
+    /// `Millard2012EquilibriumMuscle`'s capacity.
+    Millard(Box<Millard2012>),
+}
+
 /// Per-frame static optimization on an imported model: buffers allocated once, so
 /// [`StaticOptimizer::solve_frame`] allocates nothing.
 #[derive(Debug, Clone)]
@@ -178,7 +190,7 @@ pub struct StaticOptimizer {
     paths: PathSet,
     eval: PathEvaluator,
     data: Data,
-    thelen: Vec<Option<Thelen2003>>,
+    models: Vec<Capacity>,
     fmax: Vec<f64>,
     lb: Vec<f64>,
     ub: Vec<f64>,
@@ -200,15 +212,15 @@ impl StaticOptimizer {
     /// Prepares static optimization of `model`'s muscles.
     ///
     /// Errors: with muscle physiology, a muscle class whose capacity is not implemented
-    /// (`Thelen2003Muscle` and `Millard2012EquilibriumMuscle`; `Thelen2003Muscle_Deprecated`
-    /// is).
+    /// (`Thelen2003Muscle`; `Thelen2003Muscle_Deprecated` and `Millard2012EquilibriumMuscle`
+    /// are).
     pub fn new(model: &OsimModel, options: StaticOptimizationOptions) -> Result<StaticOptimizer> {
         let paths = PathSet::new(model)?;
         let (nm, nv) = (model.document.muscles.len(), model.model.nv());
         if nm == 0 {
             return Err(OsimError::Invalid("the model has no muscles".into()));
         }
-        let mut thelen = Vec::with_capacity(nm);
+        let mut models = Vec::with_capacity(nm);
         for m in &model.document.muscles {
             let t = Thelen2003 {
                 max_isometric_force: m.max_isometric_force,
@@ -221,12 +233,20 @@ impl StaticOptimizer {
                 kshape_active: m.kshape_active,
                 kshape_passive: m.kshape_passive,
             };
-            thelen.push(match (options.muscle_physiology, m.class) {
-                (false, _) => None,
-                (true, MuscleClass::Thelen2003Deprecated) => Some(t),
+            models.push(match (options.muscle_physiology, m.class) {
+                (false, _) => Capacity::MaxIsometric,
+                (true, MuscleClass::Thelen2003Deprecated) => Capacity::Thelen(t),
+                (true, MuscleClass::Millard2012Equilibrium) => Capacity::Millard(Box::new(Millard2012::new(
+                    m.max_isometric_force,
+                    m.optimal_fiber_length,
+                    m.tendon_slack_length,
+                    m.pennation_angle_at_optimal,
+                    m.max_contraction_velocity,
+                    m.fiber_damping,
+                ))),
                 (true, other) => {
                     return Err(OsimError::Unsupported(format!(
-                        "muscle physiology of {:?} ({other:?}): only Thelen2003Muscle_Deprecated's capacity is implemented (a model written for Thelen2003Muscle can be read as that class)",
+                        "muscle physiology of {:?} ({other:?}): the capacities of Thelen2003Muscle_Deprecated and Millard2012EquilibriumMuscle are implemented (a model written for Thelen2003Muscle can be read as the former)",
                         m.name
                     )));
                 }
@@ -240,7 +260,7 @@ impl StaticOptimizer {
             paths,
             eval: PathEvaluator::default(),
             data: Data::new(&model.model),
-            thelen,
+            models,
             fmax: model
                 .document
                 .muscles
@@ -297,9 +317,10 @@ impl StaticOptimizer {
                 .evaluate(model, &self.paths, i, &self.data, q, &mut self.dl);
             let speed: f64 = self.dl.iter().zip(qd).map(|(d, v)| d * v).sum();
             self.lengths[i] = l;
-            self.capacity[i] = match &self.thelen[i] {
-                Some(t) => t.capacity(l, speed),
-                None => self.fmax[i],
+            self.capacity[i] = match &self.models[i] {
+                Capacity::Thelen(t) => t.capacity(l, speed),
+                Capacity::Millard(m) => m.capacity(l, speed),
+                Capacity::MaxIsometric => self.fmax[i],
             };
             for j in 0..nv {
                 self.coefficients[j * nm + i] = -self.dl[j] * self.capacity[i];

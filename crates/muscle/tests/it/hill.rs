@@ -71,3 +71,44 @@ fn the_isometric_equilibrium_balances_fiber_and_tendon() {
     let v = -0.2f64.cos() * 0.1 / (10.0 * 0.13);
     assert!((m.capacity(0.27, 0.1) - iso * force_velocity_sigmoid(v)).abs() < 1e-9);
 }
+
+#[test]
+fn millard_curves_pass_through_their_knots() {
+    use muscle::hill::Millard2012;
+    let m = Millard2012::new(600.0, 0.12, 0.2, 0.1, 10.0, 0.1);
+    assert!((m.active_force_length(1.0) - 1.0).abs() < 1e-12);
+    for x in [0.4441, 1.8123, 0.3, 2.0] {
+        assert!(
+            m.active_force_length(x).abs() < 1e-12,
+            "f_L({x}) = {}",
+            m.active_force_length(x)
+        );
+    }
+    assert!((m.force_velocity(0.0) - 1.0).abs() < 1e-12);
+    assert!(
+        (m.force_velocity(1.0) - 1.4).abs() < 1e-12 && (m.force_velocity(2.0) - 1.4).abs() < 1e-12
+    );
+    assert!(m.force_velocity(-1.0).abs() < 1e-12);
+    // Smooth and increasing through the isometric point, slope 5 there.
+    let h = 1e-6;
+    let slope = (m.force_velocity(h) - m.force_velocity(-h)) / (2.0 * h);
+    assert!((slope - 5.0).abs() < 1e-4, "slope {slope}");
+    let mut prev = m.force_velocity(-1.0);
+    for k in 1..=200 {
+        let v = -1.0 + k as f64 / 100.0;
+        let f = m.force_velocity(v);
+        assert!(f >= prev - 1e-12, "f_V decreases at {v}");
+        prev = f;
+    }
+    // Undamped fibers keep the curve's floor of 0.1.
+    let undamped = Millard2012::new(600.0, 0.12, 0.2, 0.1, 10.0, 0.0);
+    assert!((undamped.active_force_length(0.3) - 0.1).abs() < 1e-12);
+    // The capacity: F_max f_L f_V cos(a) with the constant-thickness fiber.
+    let (l_mt, v_mt) = (0.33, 0.05);
+    let h = 0.12 * 0.1f64.sin();
+    let l_m = (h * h + (l_mt - 0.2f64).powi(2)).sqrt();
+    let cos_a = (1.0 - (h / l_m).powi(2)).sqrt();
+    let expected =
+        600.0 * m.active_force_length(l_m / 0.12) * m.force_velocity(v_mt * cos_a / 1.2) * cos_a;
+    assert!((m.capacity(l_mt, v_mt) - expected).abs() < 1e-9);
+}

@@ -183,3 +183,53 @@ fn static_optimization_with_thelen_physiology_matches_opensim() {
         "OpenSim's activations leave {worst_residual:.2e} N m in our torque equations"
     );
 }
+
+/// arm26 with its muscles as `Millard2012EquilibriumMuscle` (renamed as OpenSim's test does;
+/// the parameters Millard does not know are ignored and its defaults used) against OpenSim
+/// 4.6's own static optimization of it (`bench/opensim_arm26_millard.py`), with the
+/// tolerances OpenSim's test accepts for this muscle (0.04, 5 N). OpenSim's 2012 reference
+/// (`std_Millard2012EquilibriumMuscle_*`, other default curves) is no longer met by OpenSim
+/// 4.6 itself (0.045, 8.1 N); it stays within 0.05 and 9 N of ours.
+#[test]
+fn static_optimization_with_millard_physiology_matches_opensim() {
+    let text = std::fs::read_to_string(data_path("arm26.osim")).expect("arm26.osim");
+    let text = text
+        .replace("<Thelen2003Muscle ", "<Millard2012EquilibriumMuscle ")
+        .replace("</Thelen2003Muscle>", "</Millard2012EquilibriumMuscle>");
+    let m = OsimModel::from_xml(&text).expect("arm26 imports");
+    let mo = motion(&m);
+    let result = static_optimization(
+        &m,
+        &mo,
+        0.25,
+        0.75,
+        StaticOptimizationOptions {
+            muscle_physiology: true,
+        },
+    )
+    .expect("static optimization");
+    assert!(result.infeasible_rows.is_empty());
+    for (prefix, activation_tol, force_tol) in [("opensim46", 0.04, 5.0), ("std", 0.05, 9.0)] {
+        let act = Storage::load(&data_path(&format!(
+            "{prefix}_Millard2012EquilibriumMuscle_arm26_StaticOptimization_activation.sto"
+        )))
+        .expect("reference");
+        let force = Storage::load(&data_path(&format!(
+            "{prefix}_Millard2012EquilibriumMuscle_arm26_StaticOptimization_force.sto"
+        )))
+        .expect("reference");
+        let wa = worst_difference(&result.times, &result.activations, &result.muscles, &act);
+        let wf = worst_difference(&result.times, &result.forces, &result.muscles, &force);
+        println!("{prefix}: activations {wa:?}\nforces {wf:?}");
+        for ((l, a), (_, f)) in wa.iter().zip(&wf) {
+            assert!(
+                *a < activation_tol,
+                "{prefix} {l}: activation {a:.2e} from OpenSim's"
+            );
+            assert!(
+                *f < force_tol,
+                "{prefix} {l}: force {f:.2e} N from OpenSim's"
+            );
+        }
+    }
+}
