@@ -172,8 +172,10 @@ enum Command {
         /// With --osim: last time analysed (s).
         #[arg(long, default_value_t = f64::INFINITY, allow_negative_numbers = true)]
         to: f64,
-        /// With --osim: scale each muscle's force by its force-length-velocity capacity
-        /// (OpenSim's use_muscle_physiology).
+        /// Scale each muscle's force by its force-length-velocity capacity (OpenSim's
+        /// use_muscle_physiology): with --osim the model's muscles; with a scene or a motion,
+        /// the shipped muscles as Millard (2012) units at their path lengths (and, in a
+        /// motion, their lengthening speeds).
         #[arg(long)]
         physiology: bool,
         /// With --osim: low-pass filter the coordinates at this cut-off (Hz) first, as
@@ -580,6 +582,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             motion,
             csv,
             json,
+            physiology,
             ..
         }) => crate::muscle_cmd::run(
             paper_example,
@@ -587,6 +590,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             motion,
             csv.as_deref(),
             json,
+            physiology,
         ),
         Some(Command::Motion {
             scene,

@@ -27,6 +27,9 @@ pub struct MuscleOutput {
     pub force_n: f64,
     /// Maximum isometric force `600 kPa x PCSA` (N).
     pub fmax_n: f64,
+    /// Force per unit activation (N): `fmax_n`, or with `--physiology` the muscle's
+    /// force-length-velocity capacity at the posture.
+    pub capacity_n: f64,
 }
 
 /// One joint axis in the `--json` report.
@@ -71,17 +74,21 @@ pub fn run(
     motion: bool,
     csv: Option<&Path>,
     json: bool,
+    physiology: bool,
 ) -> Result<()> {
     crate::io::check_outputs(&[csv])?;
     match (paper, scene) {
         (true, Some(_)) => bail!("give either --paper-example or a scene, not both"),
+        (true, None) if physiology => bail!(
+            "--physiology needs a scene or --osim: the paper's example gives no muscle lengths"
+        ),
         (true, None) => paper_run(json),
-        (false, Some(path)) if motion => motion_run(path, csv, json),
+        (false, Some(path)) if motion => motion_run(path, csv, json, physiology),
         (false, Some(path)) => {
             if csv.is_some() {
                 bail!("--csv writes the activations per frame of a motion: add --motion");
             }
-            scene_run(path, json)
+            scene_run(path, json, physiology)
         }
         (false, None) => bail!("nothing to solve: pass a scene file or --paper-example"),
     }
@@ -143,8 +150,10 @@ fn axes_report(model: &Model, pa: &PostureActivations) -> Vec<AxisOutput> {
         .collect()
 }
 
-/// Activations for the solved posture of a scene file.
-pub fn scene_activations(path: &Path) -> Result<SceneMuscleOutput> {
+/// Activations for the solved posture of a scene file; with `physiology`, each muscle's
+/// force per unit activation is its force-length capacity at the posture
+/// ([`PostureActivations::set_physiology`]).
+pub fn scene_activations(path: &Path, physiology: bool) -> Result<SceneMuscleOutput> {
     // The scene's solved posture and its static torques, the body standing on its pinned
     // feet (the session every face shares).
     let (report, session) = crate::solve_cmd::solve(path, stage::session::TorqueForm::Supported)?;
@@ -152,6 +161,7 @@ pub fn scene_activations(path: &Path) -> Result<SceneMuscleOutput> {
     let q = session.q.clone();
     let tau = session.analyses.torques.clone();
     let mut pa = prepare(&model, |_| true)?;
+    pa.set_physiology(&model, physiology)?;
     let status = pa.solve(&model, &q, &tau)?;
     let axes = axes_report(&model, &pa);
     let muscles = pa
@@ -159,12 +169,14 @@ pub fn scene_activations(path: &Path) -> Result<SceneMuscleOutput> {
         .muscles
         .iter()
         .zip(&pa.solver.activations)
-        .map(|(m, a)| MuscleOutput {
+        .zip(pa.capacity_n())
+        .map(|((m, a), c)| MuscleOutput {
             name: m.name.clone(),
             group: m.group.clone(),
             activation: *a,
-            force_n: a * m.fmax_n,
+            force_n: a * c,
             fmax_n: m.fmax_n,
+            capacity_n: *c,
         })
         .collect();
     let mut without: Vec<(String, f64)> = (model.floating_base_dofs..model.nv())
@@ -187,8 +199,8 @@ pub fn scene_activations(path: &Path) -> Result<SceneMuscleOutput> {
     })
 }
 
-fn scene_run(path: &Path, json: bool) -> Result<()> {
-    let out = scene_activations(path)?;
+fn scene_run(path: &Path, json: bool, physiology: bool) -> Result<()> {
+    let out = scene_activations(path, physiology)?;
     if json {
         outln!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
@@ -267,7 +279,7 @@ pub fn motion_csv(
     s
 }
 
-fn motion_run(path: &Path, csv: Option<&Path>, json: bool) -> Result<()> {
+fn motion_run(path: &Path, csv: Option<&Path>, json: bool, physiology: bool) -> Result<()> {
     let scene = crate::motion_cmd::read_motion_scene(path)?;
     let (report, sol) = crate::motion_cmd::solve(path, &mut |_| {})?;
     let tr = &sol.trajectory;
@@ -284,6 +296,7 @@ fn motion_run(path: &Path, csv: Option<&Path>, json: bool) -> Result<()> {
         .map(|n| model.dof_index(n))
         .collect::<Result<_, _>>()?;
     let mut pa = prepare(&model, |n| tr.dof_names.iter().any(|d| d == n))?;
+    pa.set_physiology(&model, physiology)?;
     pa.solver.set_warm_start(true);
     let frames = tr.times_s.len();
     let (n, m) = (pa.set.len(), pa.dofs().len());
@@ -291,13 +304,16 @@ fn motion_run(path: &Path, csv: Option<&Path>, json: bool) -> Result<()> {
     let mut residuals = vec![0.0; frames * m];
     let mut statuses = Vec::with_capacity(frames);
     let mut q = model.zero_posture();
+    let mut qd = vec![0.0; model.nv()];
     let mut tau = vec![0.0; model.nv()];
     for k in 0..frames {
         for (c, &j) in cols.iter().enumerate() {
             q[j] = tr.row(&tr.q, k)[c];
+            qd[j] = tr.row(&tr.qd, k)[c];
             tau[j] = tr.row(&tr.torques_nm, k)[c];
         }
-        statuses.push(pa.solve(&model, &q, &tau)?);
+        // With physiology the muscles' lengthening speeds come from the trajectory's qd.
+        statuses.push(pa.solve_moving(&model, &q, &qd, &tau)?);
         activations[k * n..(k + 1) * n].copy_from_slice(&pa.solver.activations);
         residuals[k * m..(k + 1) * m].copy_from_slice(&pa.solver.residuals_nm);
     }

@@ -234,3 +234,51 @@ fn opensim_static_optimization_writes_storage_files() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("not an OpenSim model"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `muscle SCENE --physiology`: each muscle's force is its activation times its capacity at
+/// the posture (at most `F_max`: a static posture's force-length factor and pennation cosine
+/// are at most 1), the capacities differ from `F_max`, and the muscles still produce the
+/// required torques where they can.
+#[test]
+fn scene_activations_with_physiology_use_the_capacities() {
+    let out = mannequin(&[
+        "muscle",
+        "assets/scenes/hold-9kg.json",
+        "--json",
+        "--physiology",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_ne!(v["status"], "InvalidInput");
+    let mut below = 0;
+    for m in v["muscles"].as_array().expect("muscles") {
+        let (a, f, fmax, cap) = (
+            m["activation"].as_f64().expect("activation"),
+            m["force_n"].as_f64().expect("force"),
+            m["fmax_n"].as_f64().expect("fmax"),
+            m["capacity_n"].as_f64().expect("capacity"),
+        );
+        assert!((f - a * cap).abs() <= 1e-9 * (1.0 + f.abs()));
+        assert!(
+            cap >= 0.0 && cap <= fmax * (1.0 + 1e-12),
+            "{}: capacity {cap} above F_max {fmax}",
+            m["name"]
+        );
+        if cap < 0.99 * fmax {
+            below += 1;
+        }
+    }
+    assert!(below > 50, "only {below} capacities below F_max");
+    for a in v["axes"].as_array().expect("axes") {
+        if a["over_capacity"] == false {
+            assert!(
+                a["residual_nm"].as_f64().expect("residual").abs() <= 1e-3,
+                "{a}"
+            );
+        }
+    }
+}

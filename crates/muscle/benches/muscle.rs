@@ -9,6 +9,8 @@
 //! - `muscle/right_arm_posture_warm`: the same, alternating between two postures 0.01 rad
 //!   apart on every arm DOF, each solve warm-started from the previous multipliers (one frame
 //!   of a slow motion).
+//! - `muscle/right_arm_physiology_warm`: the same frames with muscle physiology (each line's
+//!   Millard capacity from its path length and its lengthening speed at 0.5 rad/s per DOF).
 //!
 //! Run with `cargo bench -p muscle --bench muscle`.
 
@@ -93,6 +95,20 @@ fn bench(c: &mut Criterion) {
             let qk = if flip { &q2 } else { &q };
             let st = pa
                 .solve(&model, black_box(qk), black_box(&tau))
+                .expect("solves");
+            black_box((st, pa.solver.activations[0]))
+        })
+    });
+    // The same frames with muscle physiology: each muscle's Millard capacity from its path
+    // length and lengthening speed (the joint velocities of a 0.5 rad/s motion).
+    pa.set_physiology(&model, true).expect("physiology");
+    let qd = vec![0.5; model.nv()];
+    group.bench_function("right_arm_physiology_warm", |b| {
+        b.iter(|| {
+            flip = !flip;
+            let qk = if flip { &q2 } else { &q };
+            let st = pa
+                .solve_moving(&model, black_box(qk), black_box(&qd), black_box(&tau))
                 .expect("solves");
             black_box((st, pa.solver.activations[0]))
         })

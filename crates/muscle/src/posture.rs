@@ -7,6 +7,7 @@ use skeleton::{Data, Model};
 
 use crate::error::MuscleError;
 use crate::geometry::{MomentArms, MuscleSet};
+use crate::hill::Millard2012;
 use crate::static_opt::{ActivationSolver, ActivationStatus};
 
 /// Everything the per-posture solve needs, allocated once by [`PostureActivations::new`].
@@ -24,6 +25,20 @@ pub struct PostureActivations {
     /// [`forward_kinematics_subset`].
     needed: Vec<usize>,
     torques_nm: Vec<f64>,
+    /// Muscle physiology, when on: each muscle's Millard (2012) unit and the moment arms
+    /// about every DOF the set spans (for the lengthening speed).
+    physiology: Option<Physiology>,
+    /// Force per unit activation of each muscle at the last solve (N): `F_max`, or with
+    /// physiology the capacity.
+    capacity_n: Vec<f64>,
+    coefficients: Vec<f64>,
+}
+
+/// What muscle physiology needs per solve.
+#[derive(Debug, Clone)]
+struct Physiology {
+    units: Vec<Millard2012>,
+    all_arms: MomentArms,
 }
 
 impl PostureActivations {
@@ -41,8 +56,11 @@ impl PostureActivations {
             set.points
                 .iter()
                 .map(|p| p.joint)
+                .chain(set.wraps.iter().map(|w| w.joint))
                 .chain(dofs.iter().copied()),
         )?;
+        let capacity_n = set.muscles.iter().map(|m| m.fmax_n).collect();
+        let coefficients = vec![0.0; set.len() * dofs.len()];
         Ok(PostureActivations {
             set,
             arms,
@@ -50,6 +68,9 @@ impl PostureActivations {
             data: Data::new(model),
             needed,
             torques_nm: vec![0.0; dofs.len()],
+            physiology: None,
+            capacity_n,
+            coefficients,
         })
     }
 
@@ -79,6 +100,50 @@ impl PostureActivations {
     pub fn spanning(model: &Model, set: MuscleSet) -> Result<PostureActivations, MuscleError> {
         let dofs = set.all_spanned_dofs(model);
         PostureActivations::new(model, set, &dofs)
+    }
+
+    /// Turns muscle physiology on or off (off by default). On, each muscle's force per unit
+    /// activation is its capacity as a Millard (2012) equilibrium muscle with an inextensible
+    /// tendon ([`Millard2012::capacity`]: `F_max f_L f_V cos(a)`) at its path length and
+    /// lengthening speed, from its optimal fibre length, tendon slack length and pennation, a
+    /// maximum contraction velocity of 10 optimal lengths per second and a damped fibre;
+    /// off, it is `F_max` (the founding paper's eq. (4)).
+    pub fn set_physiology(&mut self, model: &Model, on: bool) -> Result<(), MuscleError> {
+        self.physiology = if on {
+            let all = self.set.all_spanned_dofs(model);
+            let mut needed = self.needed.clone();
+            needed.extend(chains_to(model, all.iter().copied())?);
+            needed.sort_unstable();
+            needed.dedup();
+            self.needed = needed;
+            Some(Physiology {
+                units: self
+                    .set
+                    .muscles
+                    .iter()
+                    .map(|m| {
+                        Millard2012::new(
+                            m.fmax_n,
+                            m.optimal_fibre_length_m,
+                            m.tendon_slack_length_m,
+                            m.pennation_rad,
+                            10.0,
+                            0.1,
+                        )
+                    })
+                    .collect(),
+                all_arms: MomentArms::new(model, &self.set, &all)?,
+            })
+        } else {
+            None
+        };
+        Ok(())
+    }
+
+    /// Force per unit activation of each muscle at the last solve (N): `F_max`, or with
+    /// physiology its capacity; a muscle's force is its activation times this.
+    pub fn capacity_n(&self) -> &[f64] {
+        &self.capacity_n
     }
 
     /// The DOF of the problem (model indices).
@@ -121,7 +186,70 @@ impl PostureActivations {
         for (t, &j) in self.torques_nm.iter_mut().zip(self.arms.dofs()) {
             *t = torques_nm[j];
         }
-        Ok(self.solver.solve(&self.arms.coefficients, &self.torques_nm))
+        self.update_capacities(None);
+        Ok(self.solver.solve(&self.coefficients, &self.torques_nm))
+    }
+
+    /// [`PostureActivations::solve`] for a moving posture: with physiology, the muscles'
+    /// lengthening speeds `dL/dt = -sum_j r_j qd_j` from the joint velocities `qd` (length
+    /// `nv`) enter their force-velocity factor. Allocates nothing.
+    pub fn solve_moving(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        qd: &[f64],
+        torques_nm: &[f64],
+    ) -> Result<ActivationStatus, MuscleError> {
+        if qd.len() != model.nv() {
+            return Err(MuscleError::DimensionMismatch {
+                what: "qd",
+                got: qd.len(),
+                expected: model.nv(),
+            });
+        }
+        if torques_nm.len() != model.nv() || q.len() != model.nv() {
+            return self.solve(model, q, torques_nm);
+        }
+        forward_kinematics_subset(model, &mut self.data, q, &self.needed)?;
+        self.arms.update(&self.set, &self.data);
+        for (t, &j) in self.torques_nm.iter_mut().zip(self.arms.dofs()) {
+            *t = torques_nm[j];
+        }
+        self.update_capacities(Some(qd));
+        Ok(self.solver.solve(&self.coefficients, &self.torques_nm))
+    }
+
+    /// Fills `capacity_n` and the coefficients `C[j][i] = r_ji F0_i` from the moment arms of
+    /// the posture in `self.data`.
+    fn update_capacities(&mut self, qd: Option<&[f64]>) {
+        let n = self.set.len();
+        if self.physiology.is_none() {
+            for (c, m) in self.capacity_n.iter_mut().zip(&self.set.muscles) {
+                *c = m.fmax_n;
+            }
+        }
+        if let Some(ph) = &mut self.physiology {
+            ph.all_arms.update(&self.set, &self.data);
+            let dofs = ph.all_arms.dofs();
+            for i in 0..n {
+                let length = self.set.path_length(&self.data, i);
+                let speed = match qd {
+                    Some(qd) => -dofs
+                        .iter()
+                        .enumerate()
+                        .map(|(row, &j)| ph.all_arms.moment_arms_m[row * n + i] * qd[j])
+                        .sum::<f64>(),
+                    None => 0.0,
+                };
+                self.capacity_n[i] = ph.units[i].capacity(length, speed);
+            }
+        }
+        for (row, chunk) in self.arms.moment_arms_m.chunks_exact(n.max(1)).enumerate() {
+            let c = &mut self.coefficients[row * n..(row + 1) * n];
+            for ((ci, ri), f) in c.iter_mut().zip(chunk).zip(&self.capacity_n) {
+                *ci = ri * f;
+            }
+        }
     }
 
     /// [`PostureActivations::solve`] for the posture whose forward kinematics `data` already
@@ -150,6 +278,13 @@ impl PostureActivations {
         for (t, &j) in self.torques_nm.iter_mut().zip(self.arms.dofs()) {
             *t = torques_nm[j];
         }
-        Ok(self.solver.solve(&self.arms.coefficients, &self.torques_nm))
+        if self.physiology.is_some() {
+            // The lengths need the posture in this solver's own buffers.
+            self.data
+                .world_from_joint
+                .copy_from_slice(&data.world_from_joint);
+        }
+        self.update_capacities(None);
+        Ok(self.solver.solve(&self.coefficients, &self.torques_nm))
     }
 }

@@ -87,4 +87,17 @@ fn the_per_posture_solve_does_not_allocate() {
     assert_eq!(statuses[2], ActivationStatus::InvalidInput);
     assert_ne!(statuses[0], ActivationStatus::InvalidInput);
     assert_eq!(n, 0, "{n} allocations in the per-posture path");
+    // With muscle physiology (capacities from the path lengths and speeds) too.
+    pa.set_physiology(&model, true).unwrap();
+    let qd = vec![0.3; model.nv()];
+    pa.solve_moving(&model, &q, &qd, &tau).unwrap();
+    let n = allocations_in(|| {
+        statuses[0] = pa.solve(&model, &q, &tau).unwrap();
+        statuses[1] = pa.solve_moving(&model, &q, &qd, &tau).unwrap();
+    });
+    assert_ne!(statuses[1], ActivationStatus::InvalidInput);
+    assert_eq!(
+        n, 0,
+        "{n} allocations in the per-posture path with physiology"
+    );
 }

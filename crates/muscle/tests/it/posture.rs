@@ -330,3 +330,85 @@ fn the_partial_forward_kinematics_gives_the_full_moment_arms() {
     );
     assert!(pa.solver.activations.iter().all(|a| *a == 0.0));
 }
+
+/// With muscle physiology each muscle's force per unit activation is its Millard capacity at
+/// its path length and lengthening speed (computed here independently: the length from the
+/// set, the speed by a central difference of the length along the joint velocities), and the
+/// torque equality holds with those capacities.
+#[test]
+fn physiology_scales_each_muscle_by_its_capacity() {
+    use muscle::hill::Millard2012;
+    let model = human_p50m();
+    let mut pa = right_arm(&model);
+    pa.set_physiology(&model, true).expect("physiology");
+    let mut q = model.zero_posture();
+    set_q(
+        &model,
+        &mut q,
+        "r",
+        &[("shoulder_flexion", 20.0), ("elbow_flexion", 70.0)],
+    );
+    let mut qd = vec![0.0; model.nv()];
+    qd[model.dof_index("r_elbow_flexion").expect("dof")] = 2.0;
+    qd[model.dof_index("r_shoulder_flexion").expect("dof")] = -0.5;
+    let tau = torques(&model, &q, 1.0);
+    let st = pa.solve_moving(&model, &q, &qd, &tau).expect("solves");
+    assert_eq!(st, ActivationStatus::Solved);
+    let mut d = Data::new(&model);
+    let length = |q: &[f64], d: &mut Data, i: usize| {
+        forward_kinematics(&model, d, q).expect("fk");
+        pa.set.path_length(d, i)
+    };
+    let h = 1e-6;
+    let mut differs = 0;
+    for (i, m) in pa.set.muscles.iter().enumerate() {
+        let l = length(&q, &mut d, i);
+        let qp: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + h * b).collect();
+        let qm: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a - h * b).collect();
+        let speed = (length(&qp, &mut d, i) - length(&qm, &mut d, i)) / (2.0 * h);
+        let unit = Millard2012::new(
+            m.fmax_n,
+            m.optimal_fibre_length_m,
+            m.tendon_slack_length_m,
+            m.pennation_rad,
+            10.0,
+            0.1,
+        );
+        let expected = unit.capacity(l, speed);
+        let got = pa.capacity_n()[i];
+        assert!(
+            (got - expected).abs() <= 1e-6 * m.fmax_n,
+            "{}: capacity {got} vs {expected}",
+            m.name
+        );
+        if (got - m.fmax_n).abs() > 0.01 * m.fmax_n {
+            differs += 1;
+        }
+    }
+    assert!(
+        differs > 10,
+        "the capacities differ from F_max for {differs} muscles only"
+    );
+    // The torques are produced with the capacities.
+    for (k, &j) in pa.dofs().iter().enumerate() {
+        let produced: f64 = (0..pa.set.len())
+            .map(|i| {
+                pa.arms.moment_arms_m[k * pa.set.len() + i]
+                    * pa.capacity_n()[i]
+                    * pa.solver.activations[i]
+            })
+            .sum();
+        assert!(
+            (produced - tau[j]).abs() < 1e-6,
+            "{}: {produced} vs {}",
+            model.dof_names[j],
+            tau[j]
+        );
+    }
+    // Off again: F_max.
+    pa.set_physiology(&model, false).expect("off");
+    pa.solve(&model, &q, &tau).expect("solves");
+    for (i, m) in pa.set.muscles.iter().enumerate() {
+        assert_eq!(pa.capacity_n()[i], m.fmax_n);
+    }
+}
