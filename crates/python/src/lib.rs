@@ -745,6 +745,58 @@ fn motion<'py>(py: Python<'py>, scene: &Bound<'py, PyAny>) -> PyResult<Bound<'py
     Ok(d)
 }
 
+/// Static optimization of an OpenSim model over a motion, as `mannequin muscle --osim` and
+/// OpenSim's StaticOptimization analysis run it: `model` a `.osim` file, `coordinates` a
+/// `.mot`/`.sto` file, the rows from `t0` to `t1` (default: all), `physiology` for the
+/// muscles' force-length-velocity capacities, `lowpass_hz` to filter the coordinates first,
+/// `thelen_deprecated` to read `Thelen2003Muscle` elements as `Thelen2003Muscle_Deprecated`.
+/// A dict of `muscles`, `coordinates`, and arrays `times_s` `(rows,)`, `activations` and
+/// `forces_n` `(rows, muscles)`, `torques` `(rows, coordinates)` (inverse dynamics, N m or N)
+/// and `residuals` (required minus produced), and `infeasible_times_s`.
+#[pyfunction]
+#[pyo3(signature = (model, coordinates, t0 = None, t1 = None, physiology = false, lowpass_hz = None, thelen_deprecated = false))]
+#[allow(clippy::too_many_arguments)]
+fn opensim_static_optimization<'py>(
+    py: Python<'py>,
+    model: PathBuf,
+    coordinates: PathBuf,
+    t0: Option<f64>,
+    t1: Option<f64>,
+    physiology: bool,
+    lowpass_hz: Option<f64>,
+    thelen_deprecated: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let job = stage::opensim::StaticOptimizationJob {
+        model,
+        coordinates,
+        from: t0.unwrap_or(f64::NEG_INFINITY),
+        to: t1.unwrap_or(f64::INFINITY),
+        physiology,
+        lowpass_hz,
+        thelen_as_deprecated: thelen_deprecated,
+    };
+    let run =
+        py.detach(move || guarded(|| stage::opensim::run_static_optimization(&job).map_err(err)))?;
+    let r = &run.result;
+    let (rows, nm, nv) = (r.times.len(), r.muscles.len(), r.coordinates.len());
+    let d = PyDict::new(py);
+    d.set_item("muscles", r.muscles.clone())?;
+    d.set_item("coordinates", r.coordinates.clone())?;
+    d.set_item("times_s", r.times.to_pyarray(py))?;
+    for (key, v, cols) in [
+        ("activations", &r.activations, nm),
+        ("forces_n", &r.forces, nm),
+        ("torques", &r.torques, nv),
+        ("residuals", &r.residuals, nv),
+    ] {
+        let a = v.to_pyarray(py).reshape([rows, cols]).map_err(err)?;
+        d.set_item(key, a)?;
+    }
+    let infeasible: Vec<f64> = r.infeasible_rows.iter().map(|&k| r.times[k]).collect();
+    d.set_item("infeasible_times_s", infeasible)?;
+    Ok(d)
+}
+
 /// Runs the grasp study of a scene file (its `"grasp"` section), as `mannequin grasp --json`
 /// does: a dict of the `study` and the `hands`, one per listed body (status, per-digit
 /// contact gaps and closure, palm gap, clearance, discomfort, joint angles in degrees).
@@ -911,6 +963,7 @@ fn _mannequin(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(export, m)?)?;
     m.add_function(wrap_pyfunction!(motion, m)?)?;
     m.add_function(wrap_pyfunction!(grasp, m)?)?;
+    m.add_function(wrap_pyfunction!(opensim_static_optimization, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

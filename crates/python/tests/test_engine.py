@@ -165,6 +165,28 @@ def test_motion_equals_the_command_line(cli):
         mannequin.motion('{"duration_s": -1}')
 
 
+def test_opensim_static_optimization_equals_the_command_line(cli, tmp_path):
+    data = ROOT / "data/opensim"
+    args = dict(t0=0.25, t1=0.75, physiology=True, lowpass_hz=6.0, thelen_deprecated=True)
+    got = mannequin.opensim_static_optimization(data / "arm26.osim", data / "arm26_InverseKinematics.mot", **args)
+    assert got["muscles"] == ["TRIlong", "TRIlat", "TRImed", "BIClong", "BICshort", "BRA"]
+    rows = got["times_s"].shape[0]
+    assert got["activations"].shape == (rows, 6) and got["torques"].shape == (rows, 2)
+    assert got["infeasible_times_s"] == []
+    assert np.abs(got["residuals"]).max() < 1e-6
+    prefix = tmp_path / "arm26"
+    run_cli(cli, "muscle", "--osim", data / "arm26.osim", "--coordinates", data / "arm26_InverseKinematics.mot",
+            "--from", "0.25", "--to", "0.75", "--physiology", "--lowpass", "6", "--thelen-deprecated",
+            "--sto", prefix)
+    text = (tmp_path / "arm26_StaticOptimization_activation.sto").read_text().split("endheader\n", 1)[1]
+    table = np.array([[float(v) for v in line.split()] for line in text.splitlines()[1:] if line.strip()])
+    assert table.shape == (rows, 7)
+    assert np.abs(table[:, 0] - got["times_s"]).max() < 1e-12
+    assert np.abs(table[:, 1:] - got["activations"]).max() < 1e-12
+    with pytest.raises(MannequinError):
+        mannequin.opensim_static_optimization(data / "arm26_InverseKinematics.mot", data / "arm26_InverseKinematics.mot")
+
+
 def test_muscle_activations_hold_the_posture():
     s = Session(Scene.load(ROOT / "assets/scenes/hold-9kg.json"))
     s.solve()

@@ -25,6 +25,7 @@ from ._mannequin import (
     export,
     grasp,
     motion,
+    opensim_static_optimization,
     solve,
 )
 
@@ -39,5 +40,6 @@ __all__ = [
     "export",
     "grasp",
     "motion",
+    "opensim_static_optimization",
     "solve",
 ]

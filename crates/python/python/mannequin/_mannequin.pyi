@@ -86,6 +86,20 @@ def motion(scene: Union[str, dict[str, Any]]) -> dict[str, Any]:
     ``q``, ``qd``, ``qdd``, ``torques_nm`` ``(frames, nv)`` arrays, ``dof_names``, ``status``,
     ``iterations``, ``energy_j``, ``max_violation``."""
 
+def opensim_static_optimization(
+    model: _Path,
+    coordinates: _Path,
+    t0: Optional[float] = None,
+    t1: Optional[float] = None,
+    physiology: bool = False,
+    lowpass_hz: Optional[float] = None,
+    thelen_deprecated: bool = False,
+) -> dict[str, Any]:
+    """Static optimization of an OpenSim model over a motion (``mannequin muscle --osim``):
+    ``muscles``, ``coordinates``, ``times_s`` ``(rows,)``, ``activations`` and ``forces_n``
+    ``(rows, muscles)``, ``torques`` and ``residuals`` ``(rows, coordinates)``,
+    ``infeasible_times_s``."""
+
 def grasp(path: _Path, diameter_mm: Optional[float] = None) -> dict[str, Any]:
     """The grasp study of a scene file (``mannequin grasp --json``): ``study`` and ``hands``."""
 
