@@ -10,7 +10,7 @@ secs="${1:-60}"
 shift || true
 targets=("$@")
 if [ "${#targets[@]}" -eq 0 ]; then
-  targets=(scene obj gltf_import)
+  targets=(scene obj gltf_import osim)
 fi
 
 if ! command -v cargo-fuzz >/dev/null 2>&1; then

@@ -18,7 +18,7 @@ use crate::function::Function;
 /// Largest document accepted (bytes).
 pub const MAX_DOCUMENT_BYTES: usize = 64 << 20;
 /// Largest number of XML nodes accepted.
-const MAX_NODES: u32 = 4_000_000;
+const MAX_NODES: u32 = 1_000_000;
 /// Largest number of bodies, joints, muscles, markers or wrap objects.
 pub const MAX_ITEMS: usize = 10_000;
 /// Largest number of path points of one muscle.

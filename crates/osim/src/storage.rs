@@ -16,6 +16,8 @@ pub const MAX_STORAGE_BYTES: usize = 256 << 20;
 pub const MAX_ROWS: usize = 1_000_000;
 /// Largest number of columns.
 pub const MAX_COLUMNS: usize = 10_000;
+/// Largest number of values (rows times columns): 160 MB of numbers.
+pub const MAX_VALUES: usize = 20_000_000;
 
 /// A table of values over time.
 #[derive(Debug, Clone, PartialEq)]
@@ -114,6 +116,9 @@ impl Storage {
             }
             if times.len() >= MAX_ROWS {
                 return Err(bad(format!("more than {MAX_ROWS} rows")));
+            }
+            if values.len() + nc > MAX_VALUES {
+                return Err(bad(format!("more than {MAX_VALUES} values")));
             }
             let mut count = 0;
             for (k, tok) in line.split_whitespace().enumerate() {
