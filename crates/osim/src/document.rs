@@ -92,27 +92,9 @@ pub struct JointDoc {
     pub axes: Vec<TransformAxisDoc>,
 }
 
-/// Shape of a wrap object.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum WrapShape {
-    /// Cylinder about its local z axis, centred on its origin.
-    Cylinder {
-        /// Radius (m).
-        radius: f64,
-        /// Length along z (m).
-        length: f64,
-    },
-    /// Sphere about its origin.
-    Sphere {
-        /// Radius (m).
-        radius: f64,
-    },
-    /// Ellipsoid with these semi-axes along its local x, y, z.
-    Ellipsoid {
-        /// Semi-axes (m).
-        dimensions: DVec3,
-    },
-}
+/// Shape of a wrap object: the muscle crate's (an ellipsoid's `radii` are OpenSim's
+/// `dimensions`).
+pub use muscle::wrap::WrapShape;
 
 /// A wrap object fixed on a body.
 #[derive(Debug, Clone, PartialEq)]
@@ -552,7 +534,7 @@ impl<'a, 'i> Reader<'a, 'i> {
                     for v in [d.x, d.y, d.z] {
                         positive(v, "a dimension")?;
                     }
-                    WrapShape::Ellipsoid { dimensions: d }
+                    WrapShape::Ellipsoid { radii: d }
                 }
                 other => {
                     return Err(OsimError::Unsupported(format!(

@@ -12,10 +12,10 @@
 //! [`PathEvaluator::evaluate`] allocates nothing once its buffers have grown to the path.
 
 use glam::{DAffine3, DVec3};
-use muscle::wrap::{Quadrant, WrapShape, WrapSurface};
+use muscle::wrap::{Quadrant, WrapSurface};
 use skeleton::{Data, JointKind};
 
-use crate::document::{self, PathPointKind};
+use crate::document::PathPointKind;
 use crate::error::{OsimError, Result};
 use crate::model::{OsimModel, body_fixed_xyz};
 
@@ -92,15 +92,7 @@ impl PathSet {
             .wrap_objects
             .iter()
             .map(|w| {
-                let shape = match w.shape {
-                    document::WrapShape::Cylinder { radius, length } => {
-                        WrapShape::Cylinder { radius, length }
-                    }
-                    document::WrapShape::Sphere { radius } => WrapShape::Sphere { radius },
-                    document::WrapShape::Ellipsoid { dimensions } => {
-                        WrapShape::Ellipsoid { radii: dimensions }
-                    }
-                };
+                let shape = w.shape;
                 let quadrant = Quadrant::parse(&w.quadrant).ok_or_else(|| {
                     OsimError::Invalid(format!("wrap {:?} has quadrant {:?}", w.name, w.quadrant))
                 })?;

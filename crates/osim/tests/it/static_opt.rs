@@ -7,15 +7,39 @@ use osim::{OsimModel, Storage};
 
 use crate::arm26::data_path;
 
-/// arm26 with its muscles as `Thelen2003Muscle_Deprecated`, the class OpenSim's reference
-/// `std_Thelen2003Muscle_Deprecated_*` results were produced with (OpenSim's test renames the
-/// class the same way).
-fn arm26_deprecated() -> OsimModel {
+/// arm26 with its `Thelen2003Muscle` elements renamed to `class`, as OpenSim's test renames
+/// them to produce its references.
+fn arm26_as(class: &str) -> OsimModel {
     let text = std::fs::read_to_string(data_path("arm26.osim")).expect("arm26.osim");
     let text = text
-        .replace("<Thelen2003Muscle ", "<Thelen2003Muscle_Deprecated ")
-        .replace("</Thelen2003Muscle>", "</Thelen2003Muscle_Deprecated>");
+        .replace("<Thelen2003Muscle ", &format!("<{class} "))
+        .replace("</Thelen2003Muscle>", &format!("</{class}>"));
     OsimModel::from_xml(&text).expect("arm26 imports")
+}
+
+/// arm26 with its muscles as `Thelen2003Muscle_Deprecated`, the class OpenSim's reference
+/// `std_Thelen2003Muscle_Deprecated_*` results were produced with.
+fn arm26_deprecated() -> OsimModel {
+    arm26_as("Thelen2003Muscle_Deprecated")
+}
+
+/// Static optimization with muscle physiology from 0.25 to 0.75 s, as both set-ups run it.
+fn with_physiology(
+    m: &OsimModel,
+    mo: &CoordinateMotion,
+) -> osim::analysis::StaticOptimizationResult {
+    let result = static_optimization(
+        m,
+        mo,
+        0.25,
+        0.75,
+        StaticOptimizationOptions {
+            muscle_physiology: true,
+        },
+    )
+    .expect("static optimization");
+    assert!(result.infeasible_rows.is_empty());
+    result
 }
 
 fn motion(model: &OsimModel) -> CoordinateMotion {
@@ -113,17 +137,7 @@ fn inverse_dynamics_matches_opensim() {
 fn static_optimization_with_thelen_physiology_matches_opensim() {
     let m = arm26_deprecated();
     let mo = motion(&m);
-    let result = static_optimization(
-        &m,
-        &mo,
-        0.25,
-        0.75,
-        StaticOptimizationOptions {
-            muscle_physiology: true,
-        },
-    )
-    .expect("static optimization");
-    assert!(result.infeasible_rows.is_empty());
+    let result = with_physiology(&m, &mo);
     let act = Storage::load(&data_path(
         "std_Thelen2003Muscle_Deprecated_arm26_StaticOptimization_activation.sto",
     ))
@@ -192,23 +206,9 @@ fn static_optimization_with_thelen_physiology_matches_opensim() {
 /// 4.6 itself (0.045, 8.1 N); it stays within 0.05 and 9 N of ours.
 #[test]
 fn static_optimization_with_millard_physiology_matches_opensim() {
-    let text = std::fs::read_to_string(data_path("arm26.osim")).expect("arm26.osim");
-    let text = text
-        .replace("<Thelen2003Muscle ", "<Millard2012EquilibriumMuscle ")
-        .replace("</Thelen2003Muscle>", "</Millard2012EquilibriumMuscle>");
-    let m = OsimModel::from_xml(&text).expect("arm26 imports");
+    let m = arm26_as("Millard2012EquilibriumMuscle");
     let mo = motion(&m);
-    let result = static_optimization(
-        &m,
-        &mo,
-        0.25,
-        0.75,
-        StaticOptimizationOptions {
-            muscle_physiology: true,
-        },
-    )
-    .expect("static optimization");
-    assert!(result.infeasible_rows.is_empty());
+    let result = with_physiology(&m, &mo);
     for (prefix, activation_tol, force_tol) in [("opensim46", 0.04, 5.0), ("std", 0.05, 9.0)] {
         let act = Storage::load(&data_path(&format!(
             "{prefix}_Millard2012EquilibriumMuscle_arm26_StaticOptimization_activation.sto"
