@@ -1,7 +1,9 @@
 //! Muscle paths of an imported model: path points (fixed, conditional, moving) and wrap
 //! surfaces, their length and the length's derivative with respect to every DOF.
 //!
-//! The path at a posture is built as OpenSim builds it: the active points in order, then each
+//! The path at a posture is built as OpenSim builds it: the active points in order (a
+//! conditional point within its coordinate range widened by 1e-5; a moving point's functions
+//! read their coordinates clamped to their ranges), then each
 //! wrap of the muscle in turn, over the segments within its point range (including tangent
 //! points of wraps placed before it), takes the segment whose wrapping adds the least length
 //! and inserts its two tangent points; with several wraps the whole set is repeated until the
@@ -226,18 +228,28 @@ impl PathEvaluator {
             match &pt.kind {
                 PointKind::Fixed => {}
                 PointKind::Conditional(c, lo, hi) => {
+                    // Active within its range widened by 1e-5 at both ends, as OpenSim's.
                     let v = value(*c);
-                    if !(v >= *lo && v <= *hi) {
+                    if !(v >= *lo - 1e-5 && v <= *hi + 1e-5) {
                         continue;
                     }
                 }
                 PointKind::Moving(f) => {
                     for (axis, entry) in f.iter().enumerate() {
                         if let Some((c, func)) = entry {
-                            let (v, dv) = func.value_and_slope(value(*c));
+                            // The coordinate clamped to its range, as OpenSim's; no slope
+                            // outside it.
+                            let (x, inside) = match *c {
+                                CoordRef::Dof(i) => {
+                                    let (lo, hi) = (model.model.lower[i], model.model.upper[i]);
+                                    (q[i].clamp(lo, hi), q[i] >= lo && q[i] <= hi)
+                                }
+                                CoordRef::Fixed(v) => (v, false),
+                            };
+                            let (v, dv) = func.value_and_slope(x);
                             loc[axis] = v;
-                            if let CoordRef::Dof(i) = c {
-                                moving[axis] = (*i, w.matrix3 * (DVec3::AXES[axis] * dv));
+                            if let (CoordRef::Dof(i), true) = (*c, inside) {
+                                moving[axis] = (i, w.matrix3 * (DVec3::AXES[axis] * dv));
                             }
                         }
                     }

@@ -176,3 +176,73 @@ fn the_version_4_document_is_the_same_model() {
         "{ta:?} vs {tb:?}"
     );
 }
+
+/// Conditional and moving path points (arm26 has neither; here BRA's insertion is made
+/// conditional on the elbow angle, and its origin a moving point whose x follows the elbow
+/// angle linearly): the conditional point leaves the path outside its range, the moving
+/// point's location follows its function, and the moment arms stay -dL/dq.
+#[test]
+fn conditional_and_moving_points_follow_their_coordinates() {
+    let text = std::fs::read_to_string(data_path("arm26.osim")).expect("arm26.osim");
+    let start = text.find("<PathPoint name=\"BRA-P1\">").expect("BRA-P1");
+    let end = start + text[start..].find("</PathPoint>").expect("end") + "</PathPoint>".len();
+    let moving = "<MovingPathPoint name=\"BRA-P1\"><location> 0.0068 -0.1739 -0.0036</location><body>r_humerus</body>\
+        <x_location><LinearFunction><coefficients> 0.01 0.0068</coefficients></LinearFunction></x_location>\
+        <x_coordinate>r_elbow_flex</x_coordinate></MovingPathPoint>\
+        <ConditionalPathPoint name=\"BRA-via\"><location> 0.02 -0.25 -0.003</location><body>r_humerus</body>\
+        <coordinate>r_elbow_flex</coordinate><range> 0 1</range></ConditionalPathPoint>";
+    let text = format!("{}{}{}", &text[..start], moving, &text[end..]);
+    let m = OsimModel::from_xml(&text).expect("imports");
+    let set = PathSet::new(&m).expect("paths");
+    let bra = m
+        .document
+        .muscles
+        .iter()
+        .position(|x| x.name == "BRA")
+        .expect("BRA");
+    let mut eval = PathEvaluator::default();
+    let mut data = Data::new(&m.model);
+    let count = |eval: &PathEvaluator| eval.points().count();
+    let mut dl = vec![0.0; 2];
+    for (elbow, via_active) in [(0.5, true), (0.99, true), (1.5, false), (2.0, false)] {
+        let q = [0.1, elbow];
+        skeleton::kinematics::forward_kinematics(&m.model, &mut data, &q).expect("fk");
+        eval.evaluate(&m, &set, bra, &data, &q, &mut dl);
+        let first = eval.points().next().expect("a point");
+        // The moving origin's x in the humerus frame is 0.0068 + 0.01 q_elbow.
+        let humerus = m.body_index("r_humerus").expect("body");
+        let local = m
+            .world_from_body(&data, humerus)
+            .inverse()
+            .transform_point3(first);
+        assert!((local.x - (0.0068 + 0.01 * elbow)).abs() < 1e-12, "{local}");
+        let via = m
+            .world_from_body(&data, humerus)
+            .transform_point3(glam::DVec3::new(0.02, -0.25, -0.003));
+        let has_via = eval.points().any(|p| (p - via).length() < 1e-12);
+        assert_eq!(
+            has_via, via_active,
+            "the conditional point at elbow {elbow}"
+        );
+        assert!(count(&eval) >= if via_active { 3 } else { 2 });
+        // -dL/dq by central differences, away from the conditional range's ends.
+        let h = 1e-6;
+        for j in 0..2 {
+            let mut lq = |d: f64| {
+                let mut qq = q;
+                qq[j] += d;
+                skeleton::kinematics::forward_kinematics(&m.model, &mut data, &qq).expect("fk");
+                let mut s = vec![0.0; 2];
+                eval.evaluate(&m, &set, bra, &data, &qq, &mut s)
+            };
+            let fd = (lq(h) - lq(-h)) / (2.0 * h);
+            skeleton::kinematics::forward_kinematics(&m.model, &mut data, &q).expect("fk");
+            eval.evaluate(&m, &set, bra, &data, &q, &mut dl);
+            assert!(
+                (dl[j] - fd).abs() < 1e-7,
+                "dof {j} at elbow {elbow}: {} vs {fd}",
+                dl[j]
+            );
+        }
+    }
+}
