@@ -18,7 +18,9 @@
 //!   `F_max f_T = F_max (a f_L + f_P) cos a` along the musculotendon length;
 //! - force-velocity of the static-optimization capacity: the sigmoid
 //!   `f_V(v) = 1.8 - 1.8 / (1 + exp((0.04 - v) / 0.18))` of the normalized shortening speed
-//!   `v = -cos(a_o) dL/dt / (v_max l_o)`.
+//!   `v = -cos(a_o) dL/dt / (v_max l_o)` (`Thelen2003Muscle_Deprecated`), or Thelen's own
+//!   law ([`ThelenForceVelocity`]) on a rigid tendon's fiber ([`thelen_rigid_tendon_capacity`],
+//!   `Thelen2003Muscle`).
 //!
 //! Reference: D. G. Thelen, "Adjustment of muscle mechanics model parameters to simulate
 //! dynamic contractions in older adults", J. Biomech. Eng. 125 (2003) 70-77; the curve forms
@@ -218,6 +220,107 @@ impl Thelen2003 {
             / (self.max_contraction_velocity * self.optimal_fiber_length);
         iso * force_velocity_sigmoid(v)
     }
+}
+
+/// The force-velocity law of Thelen (2003), eqs. (6) and (7), in the form of OpenSim's
+/// `Thelen2003Muscle`: the normalized lengthening speed `v = c (x - 1) / b` of the fiber force
+/// `x = f_V` (in units of `a f_L`), `c = 0.25 + 0.75 a`, with `b = 1 + x / A_f` when
+/// shortening (`x <= 1`) and `b = (2 + 2 / A_f) (F_len - x) / (F_len - 1)` when lengthening;
+/// it is continued linearly beyond `x = threshold F_len` (OpenSim's
+/// `fv_linear_extrap_threshold`, 0.95 by default), and the force is 0 at or below `v = -c`.
+/// [`ThelenForceVelocity::multiplier`] is its exact inverse `f_V(v)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThelenForceVelocity {
+    /// Force-velocity shape factor `A_f`.
+    pub af: f64,
+    /// Normalized maximum eccentric force `F_len` (above 1).
+    pub flen: f64,
+    /// Fraction of `F_len` beyond which the lengthening branch is continued linearly.
+    pub extrapolation_threshold: f64,
+}
+
+impl ThelenForceVelocity {
+    /// `f_V` at activation `a` (clamped to `[0, 1]`) and normalized fiber lengthening speed
+    /// `v` (fiber velocity over `v_max l_o`, positive when lengthening).
+    pub fn multiplier(&self, a: f64, v: f64) -> f64 {
+        let (af, flen) = (self.af, self.flen);
+        let c = 0.25 + 0.75 * a.clamp(0.0, 1.0);
+        let u = v / c;
+        if !u.is_finite() || !(af > 0.0) || !(flen > 1.0) {
+            return if u.is_nan() { f64::NAN } else { 0.0 };
+        }
+        if u <= 0.0 {
+            // Shortening: u = (x - 1) / (1 + x / A_f), zero force at u = -1 and below.
+            if u <= -1.0 {
+                return 0.0;
+            }
+            return (1.0 + u) / (1.0 - u / af);
+        }
+        // Lengthening: u = k (x - 1) / (F_len - x), k = (F_len - 1) / (2 + 2 / A_f).
+        let k = (flen - 1.0) / (2.0 + 2.0 / af);
+        let x0 = self.extrapolation_threshold * flen;
+        if x0 > 1.0 && x0 < flen {
+            let u0 = k * (x0 - 1.0) / (flen - x0);
+            if u > u0 {
+                let slope = k * (flen - 1.0) / ((flen - x0) * (flen - x0));
+                return x0 + (u - u0) / slope;
+            }
+        }
+        (u * flen + k) / (u + k)
+    }
+}
+
+/// The fiber of a rigid tendon at musculotendon length `l_mt` under the constant-thickness
+/// pennation `h = l_o sin a_o`: `(l_M, cos a)` with `l_M = sqrt(h^2 + (l_mt - l_s)^2)`, or
+/// `None` at or below the shortest fiber length `h / sin(a_max)` (`0.01 l_o` without
+/// pennation).
+pub fn rigid_tendon_fiber(
+    optimal_fiber_length: f64,
+    tendon_slack_length: f64,
+    pennation_angle_at_optimal: f64,
+    maximum_pennation: f64,
+    l_mt: f64,
+) -> Option<(f64, f64)> {
+    let h = optimal_fiber_length * pennation_angle_at_optimal.sin();
+    let shortest = if maximum_pennation > 0.0 && h > 0.0 {
+        h / maximum_pennation.sin()
+    } else {
+        0.01 * optimal_fiber_length
+    };
+    let along = l_mt - tendon_slack_length;
+    if !(along > 0.0) {
+        return None;
+    }
+    let l_m = (h * h + along * along).sqrt();
+    if !(l_m > shortest) || !l_m.is_finite() {
+        return None;
+    }
+    Some((l_m, along / l_m))
+}
+
+/// `Thelen2003Muscle`'s static-optimization capacity (OpenSim's inextensible-tendon active
+/// fiber force at full activation): `F_max f_L(l_M / l_o) f_V(v) cos a` on the fiber of a
+/// rigid tendon ([`rigid_tendon_fiber`]), `v = v_mt cos a / (v_max l_o)`; no passive or
+/// tendon force. Zero for a fiber at or below its shortest length.
+pub fn thelen_rigid_tendon_capacity(
+    unit: &Thelen2003,
+    fv: &ThelenForceVelocity,
+    maximum_pennation: f64,
+    l_mt: f64,
+    v_mt: f64,
+) -> f64 {
+    let lo = unit.optimal_fiber_length;
+    let Some((l_m, cos_a)) = rigid_tendon_fiber(
+        lo,
+        unit.tendon_slack_length,
+        unit.pennation_angle_at_optimal,
+        maximum_pennation,
+        l_mt,
+    ) else {
+        return 0.0;
+    };
+    let v = v_mt * cos_a / (unit.max_contraction_velocity * lo);
+    unit.max_isometric_force * unit.active_force_length(l_m / lo) * fv.multiplier(1.0, v) * cos_a
 }
 
 /// `1.8 - 1.8 / (1 + exp((0.04 - v) / 0.18))` of the normalized shortening speed `v`.

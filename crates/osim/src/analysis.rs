@@ -12,13 +12,14 @@
 //! RNEA with the document's gravity), each muscle's path length `L`, its derivative and its
 //! lengthening speed `dL/dt = (dL/dq) qd`; the force per unit activation `F0` is `F_max`, or
 //! with muscle physiology the muscle model's capacity ([`muscle::hill::Thelen2003::capacity`]
-//! for `Thelen2003Muscle_Deprecated`, [`muscle::hill::Millard2012::capacity`] for
+//! for `Thelen2003Muscle_Deprecated`, [`muscle::hill::thelen_rigid_tendon_capacity`] for
+//! `Thelen2003Muscle`, [`muscle::hill::Millard2012::capacity`] for
 //! `Millard2012EquilibriumMuscle`); then `min sum a^2` s.t.
 //! `sum_i (-dL_i/dq_j) F0_i a_i = tau_j` for every coordinate `j` and
 //! `min_control <= a <= max_control`, solved exactly by the nlp crate's active-set QP. The
 //! reported force of a muscle is `a F0`. Only the exponent 2 is offered.
 
-use muscle::hill::{Millard2012, Thelen2003};
+use muscle::hill::{Millard2012, Thelen2003, ThelenForceVelocity, thelen_rigid_tendon_capacity};
 use nlp::qp::{QpHessian, QpProblem, QpSolver, QpStart, QpStatus};
 use skeleton::Data;
 
@@ -179,6 +180,9 @@ enum Capacity {
     MaxIsometric,
     /// `Thelen2003Muscle_Deprecated`'s capacity.
     Thelen(Thelen2003),
+    /// `Thelen2003Muscle`'s capacity: rigid tendon, Thelen's force-velocity law, the largest
+    /// pennation angle (rad).
+    ThelenRigid(Thelen2003, ThelenForceVelocity, f64),
     /// `Millard2012EquilibriumMuscle`'s capacity.
     Millard(Box<Millard2012>),
 }
@@ -211,9 +215,7 @@ pub struct StaticOptimizer {
 impl StaticOptimizer {
     /// Prepares static optimization of `model`'s muscles.
     ///
-    /// Errors: with muscle physiology, a muscle class whose capacity is not implemented
-    /// (`Thelen2003Muscle`; `Thelen2003Muscle_Deprecated` and `Millard2012EquilibriumMuscle`
-    /// are).
+    /// Errors: the paths of the model's muscles cannot be evaluated, or it has no muscles.
     pub fn new(model: &OsimModel, options: StaticOptimizationOptions) -> Result<StaticOptimizer> {
         let paths = PathSet::new(model)?;
         let (nm, nv) = (model.document.muscles.len(), model.model.nv());
@@ -236,19 +238,24 @@ impl StaticOptimizer {
             models.push(match (options.muscle_physiology, m.class) {
                 (false, _) => Capacity::MaxIsometric,
                 (true, MuscleClass::Thelen2003Deprecated) => Capacity::Thelen(t),
-                (true, MuscleClass::Millard2012Equilibrium) => Capacity::Millard(Box::new(Millard2012::new(
-                    m.max_isometric_force,
-                    m.optimal_fiber_length,
-                    m.tendon_slack_length,
-                    m.pennation_angle_at_optimal,
-                    m.max_contraction_velocity,
-                    m.fiber_damping,
-                ))),
-                (true, other) => {
-                    return Err(OsimError::Unsupported(format!(
-                        "muscle physiology of {:?} ({other:?}): the capacities of Thelen2003Muscle_Deprecated and Millard2012EquilibriumMuscle are implemented (a model written for Thelen2003Muscle can be read as the former)",
-                        m.name
-                    )));
+                (true, MuscleClass::Thelen2003) => Capacity::ThelenRigid(
+                    t,
+                    ThelenForceVelocity {
+                        af: m.af,
+                        flen: m.flen,
+                        extrapolation_threshold: m.fv_extrapolation_threshold,
+                    },
+                    m.maximum_pennation_angle,
+                ),
+                (true, MuscleClass::Millard2012Equilibrium) => {
+                    Capacity::Millard(Box::new(Millard2012::new(
+                        m.max_isometric_force,
+                        m.optimal_fiber_length,
+                        m.tendon_slack_length,
+                        m.pennation_angle_at_optimal,
+                        m.max_contraction_velocity,
+                        m.fiber_damping,
+                    )))
                 }
             });
         }
@@ -319,6 +326,9 @@ impl StaticOptimizer {
             self.lengths[i] = l;
             self.capacity[i] = match &self.models[i] {
                 Capacity::Thelen(t) => t.capacity(l, speed),
+                Capacity::ThelenRigid(t, fv, max_pennation) => {
+                    thelen_rigid_tendon_capacity(t, fv, *max_pennation, l, speed)
+                }
                 Capacity::Millard(m) => m.capacity(l, speed),
                 Capacity::MaxIsometric => self.fmax[i],
             };

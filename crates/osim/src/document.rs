@@ -193,6 +193,12 @@ pub struct MuscleDoc {
     pub af: f64,
     /// Thelen: normalized maximum eccentric force.
     pub flen: f64,
+    /// Thelen: fraction of `flen` beyond which the force-velocity curve is continued linearly
+    /// (`fv_linear_extrap_threshold`).
+    pub fv_extrapolation_threshold: f64,
+    /// Largest pennation angle (rad; `maximum_pennation_angle`, default `acos(0.1)`): it sets
+    /// the shortest fiber length.
+    pub maximum_pennation_angle: f64,
     /// Millard: fiber damping.
     pub fiber_damping: f64,
     /// Lowest excitation (activation bound of static optimization).
@@ -1090,6 +1096,14 @@ impl<'a, 'i> Reader<'a, 'i> {
                 kshape_passive: pos(number(f, "KshapePassive", Some(5.0))?, "KshapePassive")?,
                 af: pos(number(f, "Af", Some(0.25))?, "Af")?,
                 flen: pos(number(f, "Flen", Some(1.4))?, "Flen")?,
+                fv_extrapolation_threshold: pos(
+                    number(f, "fv_linear_extrap_threshold", Some(0.95))?,
+                    "fv_linear_extrap_threshold",
+                )?,
+                maximum_pennation_angle: pos(
+                    number(f, "maximum_pennation_angle", Some(0.1f64.acos()))?,
+                    "maximum_pennation_angle",
+                )?,
                 fiber_damping: number(f, "fiber_damping", Some(0.1))?,
                 min_control: number(f, "min_control", Some(0.0))?,
                 max_control: number(f, "max_control", Some(1.0))?,
@@ -1099,6 +1113,19 @@ impl<'a, 'i> Reader<'a, 'i> {
             if !(0.0..1.5).contains(&m.pennation_angle_at_optimal) {
                 return Err(invalid(format!(
                     "{} has a pennation angle outside [0, 1.5) rad",
+                    what(f)
+                )));
+            }
+            if m.class == MuscleClass::Thelen2003 && !(m.flen > 1.0) {
+                return Err(invalid(format!(
+                    "{} has Flen {}, not above 1",
+                    what(f),
+                    m.flen
+                )));
+            }
+            if !(m.maximum_pennation_angle <= std::f64::consts::FRAC_PI_2) {
+                return Err(invalid(format!(
+                    "{} has a maximum pennation angle above 90 degrees",
                     what(f)
                 )));
             }

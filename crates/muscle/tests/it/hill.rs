@@ -1,7 +1,7 @@
 //! Thelen (2003) curves: their defining identities, and the isometric equilibrium balances
 //! fiber and tendon.
 
-use muscle::hill::{Thelen2003, force_velocity_sigmoid};
+use muscle::hill::{Thelen2003, ThelenForceVelocity, force_velocity_sigmoid};
 
 fn muscle() -> Thelen2003 {
     Thelen2003 {
@@ -111,4 +111,61 @@ fn millard_curves_pass_through_their_knots() {
     let expected =
         600.0 * m.active_force_length(l_m / 0.12) * m.force_velocity(v_mt * cos_a / 1.2) * cos_a;
     assert!((m.capacity(l_mt, v_mt) - expected).abs() < 1e-9);
+}
+
+/// Thelen (2003) eqs. (6) and (7) written forwards: the lengthening speed of a fiber force
+/// `x = f_V` at activation `a`, continued linearly beyond `threshold F_len`.
+fn thelen_speed(fv: &ThelenForceVelocity, a: f64, x: f64) -> f64 {
+    let c = 0.25 + 0.75 * a;
+    let b = |x: f64| {
+        if x <= 1.0 {
+            1.0 + x / fv.af
+        } else {
+            (2.0 + 2.0 / fv.af) * (fv.flen - x) / (fv.flen - 1.0)
+        }
+    };
+    let x0 = fv.extrapolation_threshold * fv.flen;
+    if x < x0 {
+        c * (x - 1.0) / b(x)
+    } else {
+        let h = 1e-7;
+        let u0 = c * (x0 - 1.0) / b(x0);
+        let slope = (u0 - c * (x0 - h - 1.0) / b(x0 - h)) / h;
+        u0 + slope * (x - x0)
+    }
+}
+
+#[test]
+fn thelen_force_velocity_inverts_thelens_equations() {
+    let fv = ThelenForceVelocity {
+        af: 0.3,
+        flen: 1.8,
+        extrapolation_threshold: 0.95,
+    };
+    for a in [0.05, 0.5, 1.0] {
+        assert!((fv.multiplier(a, 0.0) - 1.0).abs() < 1e-15);
+        let c = 0.25 + 0.75 * a;
+        assert_eq!(fv.multiplier(a, -c), 0.0, "no force at v = -c");
+        assert_eq!(fv.multiplier(a, -2.0 * c), 0.0);
+        // Shortening, lengthening and the extrapolated lengthening branch.
+        for x in [0.02, 0.3, 0.9, 1.0, 1.2, 1.6, 1.70, 1.72, 1.9, 2.5] {
+            let v = thelen_speed(&fv, a, x);
+            let back = fv.multiplier(a, v);
+            assert!(
+                (back - x).abs() < 1e-6 * x.max(1.0),
+                "a {a}, f_V {x}: speed {v} gives back {back}"
+            );
+        }
+        // Increasing and continuous (the steepest slope, at v = 0+ and a = 0.05, is 30).
+        let mut last = 0.0;
+        for k in 0..=4000 {
+            let v = -1.2 + k as f64 * 0.001;
+            let f = fv.multiplier(a, v);
+            assert!(
+                f >= last - 1e-12 && f - last < 0.05,
+                "a {a}, v {v}: {last} -> {f}"
+            );
+            last = f;
+        }
+    }
 }

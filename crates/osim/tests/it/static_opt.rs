@@ -233,3 +233,36 @@ fn static_optimization_with_millard_physiology_matches_opensim() {
         }
     }
 }
+
+/// arm26 as shipped (`Thelen2003Muscle`) against OpenSim's reference for that class, with the
+/// force tolerance OpenSim's test accepts for it (4 N) and a fifth of its activation tolerance
+/// (0.005 of 0.025): OpenSim's references for the deprecated and the current class differ by
+/// up to 0.025 in activation and 4.5 N, so the tighter bound tells the two capacities apart.
+/// The capacity is the rigid tendon's active fiber force with Thelen's own force-velocity law.
+#[test]
+fn static_optimization_with_current_thelen_physiology_matches_opensim() {
+    let m = arm26_as("Thelen2003Muscle");
+    let mo = motion(&m);
+    let result = with_physiology(&m, &mo);
+    let act = Storage::load(&data_path(
+        "std_Thelen2003Muscle_arm26_StaticOptimization_activation.sto",
+    ))
+    .expect("std");
+    let force = Storage::load(&data_path(
+        "std_Thelen2003Muscle_arm26_StaticOptimization_force.sto",
+    ))
+    .expect("std");
+    let wa = worst_difference(&result.times, &result.activations, &result.muscles, &act);
+    let wf = worst_difference(&result.times, &result.forces, &result.muscles, &force);
+    println!("Thelen2003Muscle activations: {wa:?}\nforces: {wf:?}");
+    for ((l, a), (_, f)) in wa.iter().zip(&wf) {
+        assert!(
+            *a < 0.005,
+            "{l}: activation {a:.2e} from OpenSim's (0.025 accepted)"
+        );
+        assert!(
+            *f < 4.0,
+            "{l}: force {f:.2e} N from OpenSim's (4 N accepted)"
+        );
+    }
+}
