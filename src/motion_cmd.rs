@@ -59,6 +59,20 @@ pub struct MotionOutput {
     pub initial_posture: BTreeMap<String, f64>,
     /// Final posture by DOF name (rad).
     pub final_posture: BTreeMap<String, f64>,
+    /// The torque limits by DOF name, each with its source (population strength, the scene,
+    /// or nominal where no population data exist).
+    pub torque_limits: BTreeMap<String, TorqueLimitOutput>,
+}
+
+/// One DOF's torque limits and where they come from.
+#[derive(Debug, Serialize)]
+pub struct TorqueLimitOutput {
+    /// Most negative torque (N m).
+    pub lower_nm: f64,
+    /// Most positive torque (N m).
+    pub upper_nm: f64,
+    /// Source of the limits.
+    pub source: String,
 }
 
 fn by_name(names: &[String], v: &[f64]) -> BTreeMap<String, f64> {
@@ -100,6 +114,29 @@ pub fn solve(
     let problem = &mut compiled.problem;
     let sol = solve_motion(problem, compiled.options, progress).context("evaluating the motion")?;
     let collision_pairs = problem.collision_pairs().len();
+    let spec = problem.spec();
+    let torque_limits = spec
+        .model
+        .dof_names
+        .iter()
+        .zip(&spec.torque_limits)
+        .enumerate()
+        .map(|(i, (name, l))| {
+            let source = spec
+                .torque_limit_sources
+                .get(i)
+                .cloned()
+                .unwrap_or_else(|| optim::motion::NOMINAL_TORQUE_LIMIT.to_string());
+            (
+                name.clone(),
+                TorqueLimitOutput {
+                    lower_nm: l.lower_nm,
+                    upper_nm: l.upper_nm,
+                    source,
+                },
+            )
+        })
+        .collect();
     let tr = &sol.trajectory;
     let names = &tr.dof_names;
     let last = tr.times_s.len() - 1;
@@ -133,6 +170,7 @@ pub fn solve(
         peak_torques_nm: by_name(names, &peaks),
         initial_posture: by_name(names, tr.row(&tr.q, 0)),
         final_posture: by_name(names, tr.row(&tr.q, last)),
+        torque_limits,
     };
     Ok((out, sol))
 }
@@ -330,6 +368,28 @@ pub fn run(
         100.0 * report.max_torque_ratio,
         100.0 * report.max_torque_ratio_fine
     );
+    let nominal: Vec<&str> = report
+        .torque_limits
+        .iter()
+        .filter(|(_, l)| l.source == optim::motion::NOMINAL_TORQUE_LIMIT)
+        .map(|(n, _)| n.as_str())
+        .collect();
+    for (name, l) in &report.torque_limits {
+        if l.source != optim::motion::NOMINAL_TORQUE_LIMIT {
+            outln!(
+                "  limit {name}: {:.1} .. {:.1} N m ({})",
+                l.lower_nm,
+                l.upper_nm,
+                l.source
+            );
+        }
+    }
+    if !nominal.is_empty() {
+        outln!(
+            "  nominal limits (no population strength data): {}",
+            nominal.join(", ")
+        );
+    }
     outln!(
         "{:32} {:>10} {:>10} {:>10}",
         "torque (N m)",

@@ -228,8 +228,8 @@ impl TorqueLimit {
 /// Chaffin, G. B. J. Andersson, B. J. Martin, *Occupational Biomechanics*, Wiley): trunk
 /// flexion/extension 250, lateral bending 200, axial rotation 100, clavicle 100, shoulder
 /// flexion 110, abduction 100, rotation 60, elbow 80, forearm 12, wrist 20, others 100. They
-/// are placeholders that make the constraint meaningful, not population data: a scene
-/// overrides them per joint.
+/// are not population data: they stand where [`population_torque_limits`] has none, and are
+/// reported as nominal ([`NOMINAL_TORQUE_LIMIT`]); a scene overrides them per joint.
 pub fn default_torque_limit(dof_name: &str) -> TorqueLimit {
     let n = dof_name;
     let spine = [
@@ -254,6 +254,60 @@ pub fn default_torque_limit(dof_name: &str) -> TorqueLimit {
         .find(|(hit, _)| *hit)
         .map_or(100.0, |(_, v)| *v);
     TorqueLimit::symmetric(v)
+}
+
+/// The source a torque limit reports where no population strength is used.
+pub const NOMINAL_TORQUE_LIMIT: &str = "nominal (no population strength data)";
+
+/// Torque limits from population strength where published data exist
+/// ([`skeleton::strength::population_strengths`], the table the ergonomic assessment uses):
+/// per DOF, the upper limit is the strength in the direction of positive torque and the
+/// lower limit minus that in the negative direction (an angle-dependent strength at its
+/// best angle: the limits are constant along the motion); a direction without data keeps
+/// [`default_torque_limit`]'s nominal value. Returns the limits and, per DOF, their source
+/// (positive direction first when the two differ).
+pub fn population_torque_limits(
+    dof_names: &[String],
+    sex: skeleton::Sex,
+    mass_kg: f64,
+    stature_m: f64,
+) -> (Vec<TorqueLimit>, Vec<String>) {
+    let rows = skeleton::strength::population_strengths(sex, mass_kg, stature_m);
+    let mut limits = Vec::with_capacity(dof_names.len());
+    let mut sources = Vec::with_capacity(dof_names.len());
+    for name in dof_names {
+        let mut limit = default_torque_limit(name);
+        let mut source = NOMINAL_TORQUE_LIMIT.to_string();
+        if let Some(r) = rows.iter().find(|r| r.dof == name.as_str()) {
+            let pos = r.positive_strength.map(|l| l.peak()).filter(|v| *v > 0.0);
+            let neg = r.negative_strength.map(|l| l.peak()).filter(|v| *v > 0.0);
+            if let Some(v) = pos {
+                limit.upper_nm = v;
+            }
+            if let Some(v) = neg {
+                limit.lower_nm = -v;
+            }
+            let side = |dir: &str, has: bool| {
+                if has {
+                    format!("{dir}: {}", r.source)
+                } else {
+                    format!("{dir}: {NOMINAL_TORQUE_LIMIT}")
+                }
+            };
+            if pos.is_some() && neg.is_some() {
+                source = r.source.to_string();
+            } else if pos.is_some() || neg.is_some() {
+                source = format!(
+                    "{}; {}",
+                    side(r.positive, pos.is_some()),
+                    side(r.negative, neg.is_some())
+                );
+            }
+        }
+        limits.push(limit);
+        sources.push(source);
+    }
+    (limits, sources)
 }
 
 /// A carried load: a point mass rigidly held at a point of a body.
@@ -403,6 +457,9 @@ pub struct MotionSpec {
     pub via: Vec<ViaPoint>,
     /// Torque limits per DOF (length `nv`).
     pub torque_limits: Vec<TorqueLimit>,
+    /// Where each torque limit comes from (length `nv`): a population-strength source, the
+    /// scene, or [`NOMINAL_TORQUE_LIMIT`].
+    pub torque_limit_sources: Vec<String>,
     /// Sharpness `beta` of the smooth maximum of the torque-limit constraints. Default 100.
     pub torque_limit_sharpness: f64,
     /// The objective.
@@ -444,6 +501,7 @@ impl MotionSpec {
             .iter()
             .map(|n| default_torque_limit(n))
             .collect();
+        let torque_limit_sources = vec![NOMINAL_TORQUE_LIMIT.to_string(); model.nv()];
         Self {
             model,
             load: None,
@@ -456,6 +514,7 @@ impl MotionSpec {
             q_final,
             via: Vec::new(),
             torque_limits,
+            torque_limit_sources,
             torque_limit_sharpness: 100.0,
             objective: MotionObjective::default(),
             spheres: Vec::new(),

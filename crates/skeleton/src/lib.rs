@@ -44,6 +44,7 @@ pub mod rnea;
 pub mod rnea_derivatives;
 pub mod sample_models;
 pub mod side;
+pub mod strength;
 pub mod support;
 pub mod urdf;
 

@@ -28,7 +28,7 @@
 //! - `via`: a body point at a target at a time (path constraints).
 //! - `objective`: `{"kind": "metabolic_energy", ...}` with the fields of
 //!   [`super::MetabolicParams`] (all optional), or `{"kind": "torque_squared"}`.
-//! - `torque_limits_nm`: overrides of [`super::default_torque_limit`], a symmetric limit or
+//! - `torque_limits_nm`: overrides of [`super::population_torque_limits`], a symmetric limit or
 //!   `[lower, upper]`.
 //! - `stiffness_nm_per_rad`: the stiffness `K` of the term `K (q - q_N)`, by DOF name
 //!   (default 0: the paper gives no values).
@@ -51,7 +51,7 @@ use skeleton::Model;
 use skeleton::sample_models::upper_body_21;
 
 use super::{HandLoad, MotionObjective, MotionProblem, MotionSpec, TorqueDerivatives, TorqueLimit};
-use super::{ViaPoint, default_sqp_options, default_torque_limit, reduced_collision_set};
+use super::{ViaPoint, default_sqp_options, population_torque_limits, reduced_collision_set};
 use crate::ik::solve_posture;
 use crate::posture::{PostureConstraint, PostureProblem};
 use crate::scene::{BodySpec, PointSpec, SceneError};
@@ -307,13 +307,15 @@ impl MotionScene {
                 target: v.at.target,
             });
         }
-        spec.torque_limits = model
-            .dof_names
-            .iter()
-            .map(|n| default_torque_limit(n))
-            .collect();
+        (spec.torque_limits, spec.torque_limit_sources) = population_torque_limits(
+            &model.dof_names,
+            anthropometry.sex,
+            anthropometry.mass_kg,
+            anthropometry.stature_m,
+        );
         for (name, l) in &self.torque_limits_nm {
             let i = model.dof_index(name)?;
+            spec.torque_limit_sources[i] = "the scene".to_string();
             spec.torque_limits[i] = match *l {
                 TorqueLimitSpec::Symmetric(v) => TorqueLimit::symmetric(v),
                 TorqueLimitSpec::Range([lo, hi]) => TorqueLimit {

@@ -687,3 +687,65 @@ fn progress_is_reported_per_iteration_and_a_solve_can_be_cancelled() {
     );
     assert!(sol.trajectory.torques_nm.iter().all(|t| t.is_finite()));
 }
+
+/// The torque limits of a motion are the population strengths the ergonomic assessment uses
+/// where published data exist (Lategan & Kruger 2003: elbow flexion 0.78 and extension 0.67
+/// N m per kg of men; Anderson et al. 2007: knee extension 0.163 body weight x stature), and
+/// nominal elsewhere, each with its source; a scene's own limit says so.
+#[test]
+fn torque_limits_come_from_population_strength_where_data_exist() {
+    let man = Preset::P50M.anthropometry();
+    let names: Vec<String> = [
+        "r_elbow_flexion",
+        "r_knee_flexion",
+        "r_shoulder_flexion",
+        "l4l5_flexion",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let (limits, sources) =
+        optim::motion::population_torque_limits(&names, man.sex, man.mass_kg, man.stature_m);
+    let weight_stature = man.mass_kg * skeleton::GRAVITY_MPS2 * man.stature_m;
+    assert!((limits[0].upper_nm - 0.78 * man.mass_kg).abs() < 1e-9);
+    assert!((limits[0].lower_nm + 0.67 * man.mass_kg).abs() < 1e-9);
+    assert!(
+        sources[0].starts_with("Lategan & Kruger 2003"),
+        "{}",
+        sources[0]
+    );
+    assert!((limits[1].lower_nm + 0.163 * weight_stature).abs() < 1e-9);
+    assert!((limits[1].upper_nm - 0.087 * weight_stature).abs() < 1e-9);
+    // Shoulder flexion at its best angle (89.9 N m at 0 deg); its extension has no data.
+    assert!((limits[2].upper_nm - 89.9).abs() < 1e-9);
+    assert_eq!(
+        limits[2].lower_nm,
+        optim::motion::default_torque_limit("r_shoulder_flexion").lower_nm
+    );
+    assert!(sources[2].contains("extension: nominal"), "{}", sources[2]);
+    assert_eq!(sources[3], optim::motion::NOMINAL_TORQUE_LIMIT);
+    // Women: no elbow data, so the nominal limit.
+    let woman = Preset::P50F.anthropometry();
+    let (limits, sources) =
+        optim::motion::population_torque_limits(&names, woman.sex, woman.mass_kg, woman.stature_m);
+    assert_eq!(
+        limits[0],
+        optim::motion::default_torque_limit("r_elbow_flexion")
+    );
+    assert_eq!(sources[0], optim::motion::NOMINAL_TORQUE_LIMIT);
+
+    // The shipped lift takes them, and a scene's own limit is reported as the scene's.
+    let compiled = lift_scene().compile().expect("compiles");
+    let spec = compiled.problem.spec();
+    let elbow = spec.model.dof_index("r_elbow_flexion").expect("dof");
+    assert!(spec.torque_limit_sources[elbow].starts_with("Lategan & Kruger 2003"));
+    let mut scene = lift_scene();
+    scene.torque_limits_nm.insert(
+        "r_elbow_flexion".into(),
+        optim::motion::scene::TorqueLimitSpec::Symmetric(70.0),
+    );
+    let compiled = scene.compile().expect("compiles");
+    let spec = compiled.problem.spec();
+    assert_eq!(spec.torque_limit_sources[elbow], "the scene");
+    assert_eq!(spec.torque_limits[elbow].upper_nm, 70.0);
+}
