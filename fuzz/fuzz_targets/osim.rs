@@ -1,5 +1,5 @@
 //! The OpenSim readers on any bytes: a storage file, and the `.osim` document into a model
-//! whose muscle paths are then evaluated at the zero posture; an error or finite results,
+//! whose muscle paths are then evaluated at zero coordinates; an error or finite results,
 //! never a panic.
 
 #![no_main]
@@ -21,10 +21,11 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     let mut data = skeleton::Data::new(&model.model);
-    let q = model.model.zero_posture();
-    if skeleton::kinematics::forward_kinematics(&model.model, &mut data, &q).is_ok() {
+    let q = vec![0.0; model.nq()];
+    let mut q_axes = vec![0.0; model.model.nv()];
+    if model.forward_kinematics(&mut data, &q, &mut q_axes).is_ok() {
         let mut eval = osim::paths::PathEvaluator::default();
-        let mut dl = vec![0.0; model.model.nv()];
+        let mut dl = vec![0.0; model.nq()];
         for m in 0..paths.paths.len() {
             let _ = eval.evaluate(&model, &paths, m, &data, &q, &mut dl);
         }

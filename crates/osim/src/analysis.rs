@@ -55,7 +55,7 @@ impl CoordinateMotion {
         storage: &Storage,
         lowpass_hz: Option<f64>,
     ) -> Result<CoordinateMotion> {
-        let nv = model.model.nv();
+        let nv = model.nq();
         if storage.rows() < 4 {
             return Err(OsimError::Storage(format!(
                 "{} rows; four or more are needed",
@@ -100,7 +100,7 @@ impl CoordinateMotion {
         }
         if storage.in_degrees {
             for (k, col) in columns.iter_mut().enumerate() {
-                if model.model.kinds[k] == skeleton::JointKind::Revolute {
+                if model.coordinate_rotational[k] {
                     for v in col.iter_mut() {
                         *v = v.to_radians();
                     }
@@ -190,6 +190,8 @@ pub struct StaticOptimizer {
     paths: PathSet,
     eval: PathEvaluator,
     data: Data,
+    /// The skeleton's DOF values at the frame's coordinates.
+    q_axes: Vec<f64>,
     models: Vec<Capacity>,
     fmax: Vec<f64>,
     lb: Vec<f64>,
@@ -216,7 +218,7 @@ impl StaticOptimizer {
     /// are).
     pub fn new(model: &OsimModel, options: StaticOptimizationOptions) -> Result<StaticOptimizer> {
         let paths = PathSet::new(model)?;
-        let (nm, nv) = (model.document.muscles.len(), model.model.nv());
+        let (nm, nv) = (model.document.muscles.len(), model.nq());
         if nm == 0 {
             return Err(OsimError::Invalid("the model has no muscles".into()));
         }
@@ -260,6 +262,7 @@ impl StaticOptimizer {
             paths,
             eval: PathEvaluator::default(),
             data: Data::new(&model.model),
+            q_axes: vec![0.0; model.model.nv()],
             models,
             fmax: model
                 .document
@@ -283,7 +286,7 @@ impl StaticOptimizer {
             coefficients: vec![0.0; nv * nm],
             hinv,
             zeros: vec![0.0; nm],
-            scratch: vec![0.0; nv],
+            scratch: vec![0.0; model.scratch_len()],
             torques: vec![0.0; nv],
             capacity: vec![0.0; nm],
             lengths: vec![0.0; nm],
@@ -301,8 +304,8 @@ impl StaticOptimizer {
         qdd: &[f64],
         activations: &mut [f64],
     ) -> Result<QpStatus> {
-        let (nm, nv) = (self.fmax.len(), model.model.nv());
-        skeleton::kinematics::forward_kinematics(&model.model, &mut self.data, q)?;
+        let (nm, nv) = (self.fmax.len(), model.nq());
+        model.forward_kinematics(&mut self.data, q, &mut self.q_axes)?;
         model.inverse_dynamics(
             &mut self.data,
             q,
@@ -368,7 +371,13 @@ pub fn static_optimization(
         )));
     }
     let mut so = StaticOptimizer::new(model, options)?;
-    let (nm, nv) = (model.document.muscles.len(), model.model.nv());
+    let (nm, nv) = (model.document.muscles.len(), model.nq());
+    if motion.nv != nv {
+        return Err(OsimError::Invalid(format!(
+            "the motion has {} coordinates, the model {nv}",
+            motion.nv
+        )));
+    }
     let rows = motion.rows_between(t0, t1);
     let mut out = StaticOptimizationResult {
         muscles: model
@@ -437,9 +446,12 @@ impl StaticOptimizationResult {
                 .coordinates
                 .iter()
                 .enumerate()
-                .map(|(k, c)| match model.model.kinds[k] {
-                    skeleton::JointKind::Revolute => format!("{c}_moment"),
-                    skeleton::JointKind::Prismatic => format!("{c}_force"),
+                .map(|(k, c)| {
+                    if model.coordinate_rotational.get(k).copied().unwrap_or(true) {
+                        format!("{c}_moment")
+                    } else {
+                        format!("{c}_force")
+                    }
                 })
                 .collect(),
             times: self.times.clone(),

@@ -216,6 +216,20 @@ pub struct MarkerDoc {
     pub location: DVec3,
 }
 
+/// A `CoordinateCouplerConstraint`: the dependent coordinate equals `function` of the one
+/// independent coordinate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CouplerDoc {
+    /// The constraint's name.
+    pub name: String,
+    /// The coordinate the constraint sets.
+    pub dependent: String,
+    /// The coordinate it reads.
+    pub independent: String,
+    /// `dependent = function(independent)`.
+    pub function: Function,
+}
+
 /// An OpenSim model document read into plain data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Document {
@@ -235,6 +249,9 @@ pub struct Document {
     pub muscles: Vec<MuscleDoc>,
     /// Markers.
     pub markers: Vec<MarkerDoc>,
+    /// Enforced coordinate couplers (disabled or not enforced ones are left out and listed
+    /// in the warnings).
+    pub couplers: Vec<CouplerDoc>,
     /// Elements read past because they change nothing this importer computes.
     pub warnings: Vec<String>,
 }
@@ -342,8 +359,14 @@ fn function(node: Node, depth: usize) -> Result<Function> {
     }
     let tag = node.tag_name().name();
     match tag {
-        "function" | "x_location" | "y_location" | "z_location" | "XFunction" | "YFunction"
-        | "ZFunction" => {
+        "function"
+        | "x_location"
+        | "y_location"
+        | "z_location"
+        | "XFunction"
+        | "YFunction"
+        | "ZFunction"
+        | "coupled_coordinates_function" => {
             let inner = elements(node)
                 .next()
                 .ok_or_else(|| invalid(format!("{tag} holds no function")))?;
@@ -428,6 +451,7 @@ pub fn parse(xml: &str) -> Result<Document> {
             wrap_objects: Vec::new(),
             muscles: Vec::new(),
             markers: Vec::new(),
+            couplers: Vec::new(),
             warnings: Vec::new(),
         },
         model,
@@ -873,15 +897,62 @@ impl<'a, 'i> Reader<'a, 'i> {
     fn read_constraints(&mut self) -> Result<()> {
         let engine = child(self.model, "SimbodyEngine").unwrap_or(self.model);
         for c in set_objects(engine, "ConstraintSet") {
-            if !boolean(c, "isDisabled", false)? && boolean(c, "isEnforced", true)? {
+            if boolean(c, "isDisabled", false)? || !boolean(c, "isEnforced", true)? {
+                self.doc
+                    .warnings
+                    .push(format!("disabled constraint {} read past", what(c)));
+                continue;
+            }
+            if c.tag_name().name() != "CoordinateCouplerConstraint" {
                 return Err(OsimError::Unsupported(format!(
-                    "constraint {} (coordinate couplers and other constraints are not imported)",
+                    "constraint {} (of the constraints, only CoordinateCouplerConstraint is imported)",
                     what(c)
                 )));
             }
-            self.doc
-                .warnings
-                .push(format!("disabled constraint {} read past", what(c)));
+            // Coordinate names, or paths to coordinates (the last element names it).
+            let names = |tag: &str| -> Vec<String> {
+                child(c, tag)
+                    .map(text)
+                    .unwrap_or("")
+                    .split_whitespace()
+                    .map(|n| n.rsplit('/').next().unwrap_or(n).to_owned())
+                    .collect()
+            };
+            let dependent = match names("dependent_coordinate_name").as_slice() {
+                [d] => d.clone(),
+                _ => {
+                    return Err(invalid(format!(
+                        "{} needs one dependent_coordinate_name",
+                        what(c)
+                    )));
+                }
+            };
+            let independent = match names("independent_coordinate_names").as_slice() {
+                [i] => i.clone(),
+                [] => {
+                    return Err(invalid(format!(
+                        "{} names no independent coordinate",
+                        what(c)
+                    )));
+                }
+                more => {
+                    return Err(OsimError::Unsupported(format!(
+                        "{} couples {dependent:?} to {} independent coordinates {more:?} (one is handled)",
+                        what(c),
+                        more.len()
+                    )));
+                }
+            };
+            let f = child(c, "coupled_coordinates_function").ok_or_else(|| {
+                invalid(format!("{} has no coupled_coordinates_function", what(c)))
+            })?;
+            let coupler = CouplerDoc {
+                name: name_of(c),
+                dependent,
+                independent,
+                function: function(f, 0)?,
+            };
+            bounded_push(&mut self.doc.couplers, coupler, "constraints")?;
         }
         Ok(())
     }

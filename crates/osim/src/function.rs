@@ -1,4 +1,4 @@
-//! OpenSim's scalar functions of one coordinate, with their first derivative.
+//! OpenSim's scalar functions of one coordinate, with their first and second derivatives.
 //!
 //! `Constant`, `LinearFunction` (`coefficients a b`: `a x + b`), `PolynomialFunction`
 //! (`coefficients` highest power first), `PiecewiseLinearFunction`, `SimmSpline` and
@@ -97,6 +97,45 @@ impl Function {
                 (scale * v, scale * dv)
             }
         }
+    }
+
+    /// `(f(x), f'(x), f''(x))`.
+    pub fn value_slope_curvature(&self, x: f64) -> (f64, f64, f64) {
+        match self {
+            Function::Constant(c) => (*c, 0.0, 0.0),
+            Function::Linear { slope, intercept } => (slope * x + intercept, *slope, 0.0),
+            Function::Polynomial(c) => {
+                let (mut v, mut dv, mut ddv) = (0.0, 0.0, 0.0);
+                for &ck in c {
+                    ddv = ddv * x + 2.0 * dv;
+                    dv = dv * x + v;
+                    v = v * x + ck;
+                }
+                (v, dv, ddv)
+            }
+            Function::PiecewiseLinear { .. } => {
+                let (v, dv) = self.value_and_slope(x);
+                (v, dv, 0.0)
+            }
+            Function::Cubic { x: xs, y, b, c, d } => {
+                let i = segment(xs, x);
+                let t = x - xs[i];
+                (
+                    y[i] + t * (b[i] + t * (c[i] + t * d[i])),
+                    b[i] + t * (2.0 * c[i] + 3.0 * t * d[i]),
+                    2.0 * c[i] + 6.0 * t * d[i],
+                )
+            }
+            Function::Multiplier { function, scale } => {
+                let (v, dv, ddv) = function.value_slope_curvature(x);
+                (scale * v, scale * dv, scale * ddv)
+            }
+        }
+    }
+
+    /// Whether the function is `x` itself (`LinearFunction` of slope 1 and intercept 0).
+    pub fn is_identity(&self) -> bool {
+        matches!(self, Function::Linear { slope, intercept } if *slope == 1.0 && *intercept == 0.0)
     }
 
     /// Whether the function is the same value everywhere.

@@ -17,7 +17,7 @@
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 use skeleton::{Data, Joint, JointKind, Model, ModelBuilder};
 
-use crate::document::{Document, Offset};
+use crate::document::{CoordinateDoc, CouplerDoc, Document, Offset};
 use crate::error::{OsimError, Result};
 use crate::function::Function;
 
@@ -30,12 +30,73 @@ pub struct BodyFrame {
     pub carrier_from_body: DAffine3,
 }
 
+/// What one of the skeleton's DOFs (a moving transform axis) is, as a function of the free
+/// coordinates: `q_axis = function(coupler(q[coordinate]))`, the coupler being a
+/// `CoordinateCouplerConstraint`'s function when the axis reads a dependent coordinate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisDrive {
+    /// Index of the free coordinate the axis moves with (into [`OsimModel::coordinates`]).
+    pub coordinate: usize,
+    /// The coupler's function from the free coordinate to the dependent one the axis reads,
+    /// `None` when the axis reads the free coordinate itself.
+    pub coupler: Option<Function>,
+    /// The axis's value (rad or m) as a function of the coordinate it reads; `x` itself for
+    /// a `LinearFunction` of slope +1 or -1 (the sign and intercept are in the DOF's frame).
+    pub function: Function,
+}
+
+impl AxisDrive {
+    /// `(h(x), h'(x), h''(x))` of `h = function o coupler` at the free coordinate `x`.
+    pub fn evaluate(&self, x: f64) -> (f64, f64, f64) {
+        let (u, du, ddu) = match &self.coupler {
+            Some(g) => g.value_slope_curvature(x),
+            None => (x, 1.0, 0.0),
+        };
+        if self.function.is_identity() {
+            return (u, du, ddu);
+        }
+        let (v, dv, ddv) = self.function.value_slope_curvature(u);
+        (v, dv * du, ddv * du * du + dv * ddu)
+    }
+
+    /// Whether the axis's value is the free coordinate itself.
+    pub fn is_direct(&self) -> bool {
+        self.coupler.is_none() && self.function.is_identity()
+    }
+}
+
+/// A coordinate set by an enforced `CoordinateCouplerConstraint`: not free, its value is
+/// `function(q[independent])`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DependentCoordinate {
+    /// The dependent coordinate's name.
+    pub name: String,
+    /// Index of the free coordinate it follows.
+    pub independent: usize,
+    /// `dependent = function(independent)`.
+    pub function: Function,
+    /// The dependent coordinate's range (moving path points clamp it to this).
+    pub range: (f64, f64),
+}
+
+/// Where a document coordinate's value comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CoordinateSource {
+    /// Free coordinate `i`: `q[i]`.
+    Free(usize),
+    /// Locked at its default value (or following a locked independent coordinate).
+    Fixed(f64),
+    /// Dependent coordinate `k` of [`OsimModel::dependents`].
+    Dependent(usize),
+}
+
 /// The imported model: a skeleton [`Model`] and where every OpenSim body sits on it.
 #[derive(Debug, Clone)]
 pub struct OsimModel {
     /// The document it was built from.
     pub document: Document,
-    /// The kinematic and inertial model (one DOF per free coordinate).
+    /// The kinematic and inertial model: one DOF per moving transform axis (equal to one
+    /// DOF per free coordinate, in the same order, when nothing is coupled).
     pub model: Model,
     /// Per document body: its carrier frame.
     pub bodies: Vec<BodyFrame>,
@@ -46,8 +107,21 @@ pub struct OsimModel {
     /// `|gravity| / skeleton::GRAVITY_MPS2`: the document's gravity relative to the one the
     /// skeleton's dynamics use (gravity torques scale with it).
     pub gravity_scale: f64,
-    /// Names of the free coordinates, in DOF order (equal to `model.dof_names`).
+    /// Names of the free coordinates (what motion files map to); equal to
+    /// `model.dof_names` when nothing is coupled.
     pub coordinates: Vec<String>,
+    /// Per free coordinate: rotational (rad) or translational (m).
+    pub coordinate_rotational: Vec<bool>,
+    /// Per free coordinate: its range `[lower, upper]`.
+    pub coordinate_ranges: Vec<(f64, f64)>,
+    /// Per skeleton DOF: the free coordinate and function moving it.
+    pub drives: Vec<AxisDrive>,
+    /// Coordinates set by coordinate couplers.
+    pub dependents: Vec<DependentCoordinate>,
+    /// Every document coordinate by name and where its value comes from.
+    pub sources: Vec<(String, CoordinateSource)>,
+    /// Whether DOF `i` is free coordinate `i` itself for every `i` (no coupling).
+    pub direct: bool,
 }
 
 /// Body-fixed X-Y-Z rotation.
@@ -72,11 +146,166 @@ fn world_from_ground(gravity: DVec3) -> DAffine3 {
     DAffine3::from_quat(DQuat::from_rotation_arc(from, DVec3::NEG_Z))
 }
 
+/// What an axis reading a coordinate reads: a constant, or a free coordinate through the
+/// coupler that sets it.
+enum Resolved<'d> {
+    Fixed(f64),
+    Free(&'d CoordinateDoc, Option<&'d Function>),
+}
+
+/// The document's coordinates and its enforced couplers, checked.
+struct Couplings<'d> {
+    all: Vec<&'d CoordinateDoc>,
+    couplers: &'d [CouplerDoc],
+}
+
+impl<'d> Couplings<'d> {
+    fn new(document: &'d Document) -> Result<Couplings<'d>> {
+        let all: Vec<&CoordinateDoc> = document
+            .joints
+            .iter()
+            .flat_map(|j| &j.coordinates)
+            .collect();
+        let this = Couplings {
+            all,
+            couplers: &document.couplers,
+        };
+        let mut dependent: std::collections::HashSet<&str> = Default::default();
+        for c in this.couplers {
+            let named = |n: &str| {
+                this.find(n).ok_or_else(|| {
+                    OsimError::Invalid(format!(
+                        "coordinate coupler {:?} names the coordinate {n:?}, which no joint has",
+                        c.name
+                    ))
+                })
+            };
+            let dep = named(&c.dependent)?;
+            named(&c.independent)?;
+            if c.dependent == c.independent {
+                return Err(OsimError::Unsupported(format!(
+                    "coordinate coupler {:?} couples {:?} to itself (a cycle)",
+                    c.name, c.dependent
+                )));
+            }
+            if dep.locked {
+                return Err(OsimError::Unsupported(format!(
+                    "coordinate coupler {:?} sets the locked coordinate {:?}",
+                    c.name, c.dependent
+                )));
+            }
+            if !dependent.insert(&c.dependent) {
+                return Err(OsimError::Unsupported(format!(
+                    "the coordinate {:?} is set by two coordinate couplers",
+                    c.dependent
+                )));
+            }
+        }
+        for c in this.couplers {
+            if dependent.contains(c.independent.as_str()) {
+                return Err(OsimError::Unsupported(format!(
+                    "coordinate coupler {:?} reads {:?}, which another coupler sets (chained or cyclic couplers)",
+                    c.name, c.independent
+                )));
+            }
+        }
+        Ok(this)
+    }
+
+    fn find(&self, name: &str) -> Option<&'d CoordinateDoc> {
+        self.all.iter().find(|c| c.name == name).copied()
+    }
+
+    fn coupler(&self, dependent: &str) -> Option<&'d CouplerDoc> {
+        self.couplers.iter().find(|c| c.dependent == dependent)
+    }
+
+    fn is_free(&self, c: &CoordinateDoc) -> bool {
+        !c.locked && self.coupler(&c.name).is_none()
+    }
+
+    fn resolve(&self, name: &str) -> Resolved<'d> {
+        if let Some(k) = self.coupler(name)
+            && let Some(ind) = self.find(&k.independent)
+        {
+            return if ind.locked {
+                Resolved::Fixed(k.function.value(ind.default_value))
+            } else {
+                Resolved::Free(ind, Some(&k.function))
+            };
+        }
+        match self.find(name) {
+            Some(c) if !c.locked => Resolved::Free(c, None),
+            Some(c) => Resolved::Fixed(c.default_value),
+            None => Resolved::Fixed(0.0),
+        }
+    }
+
+    /// The dependent coordinates and where every coordinate's value comes from.
+    fn sources(
+        &self,
+        coordinates: &[String],
+    ) -> (Vec<DependentCoordinate>, Vec<(String, CoordinateSource)>) {
+        let mut dependents = Vec::new();
+        let mut sources: Vec<(String, CoordinateSource)> = Vec::new();
+        for c in &self.all {
+            if sources.iter().any(|(n, _)| n == &c.name) {
+                continue;
+            }
+            let source = match self.resolve(&c.name) {
+                Resolved::Fixed(v) => CoordinateSource::Fixed(v),
+                Resolved::Free(free, None) => {
+                    match coordinates.iter().position(|n| n == &free.name) {
+                        Some(i) => CoordinateSource::Free(i),
+                        None => CoordinateSource::Fixed(free.default_value),
+                    }
+                }
+                Resolved::Free(free, Some(g)) => {
+                    match coordinates.iter().position(|n| n == &free.name) {
+                        Some(i) => {
+                            dependents.push(DependentCoordinate {
+                                name: c.name.clone(),
+                                independent: i,
+                                function: g.clone(),
+                                range: c.range,
+                            });
+                            CoordinateSource::Dependent(dependents.len() - 1)
+                        }
+                        None => CoordinateSource::Fixed(g.value(free.default_value)),
+                    }
+                }
+            };
+            sources.push((c.name.clone(), source));
+        }
+        (dependents, sources)
+    }
+}
+
+/// Limits and neutral value of a coupled axis: the least and greatest of its values at 65
+/// points over the free coordinate's range and at the neutral value (they bound nothing in
+/// this crate; the skeleton needs finite ordered limits). `None` when a value is not finite.
+fn axis_limits(drive: &AxisDrive, lower: f64, upper: f64, neutral: f64) -> Option<(f64, f64, f64)> {
+    let n = drive.evaluate(neutral).0;
+    let (mut lo, mut hi) = (n, n);
+    for k in 0..=64 {
+        let x = lower + (upper - lower) * (k as f64 / 64.0);
+        let v = drive.evaluate(x).0;
+        if !v.is_finite() {
+            return None;
+        }
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    (lo.is_finite() && hi.is_finite() && n.is_finite()).then_some((lo, hi, n))
+}
+
 impl OsimModel {
     /// Builds the model from a parsed document.
     ///
-    /// Errors: a joint tree that is not a tree rooted at the ground, a coupled transform axis,
-    /// a coordinate driving no axis or two, or a model the skeleton builder refuses.
+    /// Errors: a joint tree that is not a tree rooted at the ground, a transform axis reading
+    /// two coordinates, a coordinate driving no axis, a coupler whose dependent coordinate is
+    /// locked, set by two couplers or read by another coupler (chains and cycles), or a model
+    /// the skeleton builder refuses.
     pub fn from_document(document: Document) -> Result<OsimModel> {
         let nb = document.bodies.len();
         let wfg = world_from_ground(document.gravity);
@@ -85,7 +314,10 @@ impl OsimModel {
         world_from_body[0] = Some(wfg);
         carrier[0] = Some(None);
         let mut builder = ModelBuilder::new();
-        let mut coordinates = Vec::new();
+        let couplings = Couplings::new(&document)?;
+        let mut coordinates: Vec<String> = Vec::new();
+        let mut drives: Vec<AxisDrive> = Vec::new();
+        let mut dof_names: std::collections::HashSet<String> = Default::default();
         let mut done = vec![false; document.joints.len()];
         let mut child_seen = vec![false; nb];
         for j in &document.joints {
@@ -97,6 +329,14 @@ impl OsimModel {
             }
             child_seen[j.child.body] = true;
         }
+        const AXIS_NAMES: [&str; 6] = [
+            "rotation1",
+            "rotation2",
+            "rotation3",
+            "translation1",
+            "translation2",
+            "translation3",
+        ];
         // Joints in topological order: repeatedly place joints whose parent is placed.
         loop {
             let mut progressed = false;
@@ -109,25 +349,10 @@ impl OsimModel {
                 };
                 let mut last = carrier[j.parent.body].flatten();
                 let mut frame = wp * offset_transform(&j.parent);
-                // Every coordinate must drive exactly one axis.
-                for c in &j.coordinates {
-                    let uses = j
-                        .axes
-                        .iter()
-                        .filter(|a| a.coordinates.contains(&c.name))
-                        .count();
-                    if uses > 1 {
-                        return Err(OsimError::Unsupported(format!(
-                            "coordinate {:?} of joint {:?} drives {uses} transform axes (coupled joint motion)",
-                            c.name, j.name
-                        )));
-                    }
-                }
                 let order = [3usize, 4, 5, 0, 1, 2];
                 for &ai in &order {
                     let axis = &j.axes[ai];
                     let rotational = ai < 3;
-                    let axis_world = frame.matrix3 * axis.axis;
                     let constant = |v: f64, frame: DAffine3| -> DAffine3 {
                         if rotational {
                             frame * DAffine3::from_axis_angle(axis.axis, v)
@@ -162,7 +387,14 @@ impl OsimModel {
                                     j.name
                                 ))
                             })?;
-                    if coord.rotational != rotational {
+                    let unit = match axis.function {
+                        Function::Linear { slope, intercept } if slope == 1.0 || slope == -1.0 => {
+                            Some((slope, intercept))
+                        }
+                        _ => None,
+                    };
+                    // An axis that is the coordinate itself must have its kind.
+                    if unit.is_some() && coord.rotational != rotational {
                         return Err(OsimError::Invalid(format!(
                             "coordinate {cname:?} drives a {} axis but is {}",
                             if rotational {
@@ -177,26 +409,66 @@ impl OsimModel {
                             }
                         )));
                     }
-                    if coord.locked {
-                        frame = constant(axis.function.value(coord.default_value), frame);
+                    let (free, coupler) = match couplings.resolve(cname) {
+                        Resolved::Fixed(v) => {
+                            frame = constant(axis.function.value(v), frame);
+                            continue;
+                        }
+                        Resolved::Free(free, coupler) => (free, coupler),
+                    };
+                    if axis.function.is_constant() {
+                        frame = constant(axis.function.value(0.0), frame);
                         continue;
                     }
-                    let (slope, intercept) = match axis.function {
-                        Function::Linear { slope, intercept } if slope == 1.0 || slope == -1.0 => {
-                            (slope, intercept)
+                    let (direction, function) = match unit {
+                        Some((slope, intercept)) => {
+                            frame = constant(intercept, frame);
+                            (
+                                axis.axis * slope,
+                                Function::Linear {
+                                    slope: 1.0,
+                                    intercept: 0.0,
+                                },
+                            )
                         }
-                        _ => {
-                            return Err(OsimError::Unsupported(format!(
-                                "coordinate {cname:?} of joint {:?} moves its axis through a function other than a linear one of slope 1 or -1 (coordinate-coupled joint motion)",
-                                j.name
-                            )));
+                        None => (axis.axis, axis.function.clone()),
+                    };
+                    let ci = match coordinates.iter().position(|c| c == &free.name) {
+                        Some(i) => i,
+                        None => {
+                            coordinates.push(free.name.clone());
+                            coordinates.len() - 1
                         }
                     };
-                    frame = constant(intercept, frame);
-                    let (lower, upper) = coord.range;
-                    let neutral = coord.default_value.clamp(lower, upper);
+                    let drive = AxisDrive {
+                        coordinate: ci,
+                        coupler: coupler.cloned(),
+                        function,
+                    };
+                    let (lower, upper) = free.range;
+                    let neutral = free.default_value.clamp(lower, upper);
+                    let (lower, upper, neutral) = if drive.is_direct() {
+                        (lower, upper, neutral)
+                    } else {
+                        axis_limits(&drive, lower, upper, neutral).ok_or_else(|| {
+                            OsimError::Invalid(format!(
+                                "transform axis {} of joint {:?} is not finite over the range of {:?}",
+                                AXIS_NAMES[ai], j.name, free.name
+                            ))
+                        })?
+                    };
+                    let name = if drive.is_direct() && !dof_names.contains(&free.name) {
+                        free.name.clone()
+                    } else {
+                        format!("{}/{}", j.name, AXIS_NAMES[ai])
+                    };
+                    if !dof_names.insert(name.clone()) {
+                        return Err(OsimError::Invalid(format!(
+                            "two transform axes are named {name:?}"
+                        )));
+                    }
                     let idx = builder.add_joint(Joint {
-                        name: coord.name.clone(),
+                        name,
                         kind: if rotational {
                             JointKind::Revolute
                         } else {
@@ -204,16 +476,22 @@ impl OsimModel {
                         },
                         parent: last,
                         origin_in_world: frame.translation,
-                        axis_in_world: (axis_world * slope).normalize(),
+                        axis_in_world: (frame.matrix3 * direction).normalize(),
                         lower,
                         upper,
                         neutral,
                         range_source: format!(
-                            "OpenSim model {:?}, coordinate {}",
-                            document.name, coord.name
+                            "OpenSim model {:?}, coordinate {}{}",
+                            document.name,
+                            coord.name,
+                            if drive.is_direct() {
+                                String::new()
+                            } else {
+                                format!(" through joint {} {}", j.name, AXIS_NAMES[ai])
+                            }
                         ),
                     });
-                    coordinates.push(coord.name.clone());
+                    drives.push(drive);
                     last = Some(idx);
                 }
                 for c in &j.coordinates {
@@ -252,11 +530,27 @@ impl OsimModel {
                 }
             }
         }
-        if coordinates.is_empty() {
+        if drives.is_empty() {
             return Err(OsimError::Invalid(
                 "the model has no free coordinate".into(),
             ));
         }
+        // Free coordinates that move no axis still are coordinates (motion files list them).
+        for c in couplings.all.iter().filter(|c| couplings.is_free(c)) {
+            if !coordinates.contains(&c.name) {
+                coordinates.push(c.name.clone());
+            }
+        }
+        let free_doc = |name: &str| couplings.find(name);
+        let mut coordinate_rotational = Vec::with_capacity(coordinates.len());
+        let mut coordinate_ranges = Vec::with_capacity(coordinates.len());
+        for name in &coordinates {
+            let c = free_doc(name)
+                .ok_or_else(|| OsimError::Invalid(format!("coordinate {name:?} is in no joint")))?;
+            coordinate_rotational.push(c.rotational);
+            coordinate_ranges.push(c.range);
+        }
+        let (dependents, sources) = couplings.sources(&coordinates);
         for (b, body) in document.bodies.iter().enumerate() {
             let Some(Some(j)) = carrier[b] else { continue };
             if body.mass == 0.0 {
@@ -277,7 +571,7 @@ impl OsimModel {
                 r * i_body * r.transpose(),
             );
         }
-        let mut named = vec![false; coordinates.len()];
+        let mut named = vec![false; drives.len()];
         for (b, body) in document.bodies.iter().enumerate() {
             if let Some(Some(j)) = carrier[b]
                 && !named[j]
@@ -312,7 +606,17 @@ impl OsimModel {
             bodies,
             world_from_body_zero: world_zero,
             world_from_ground: wfg,
+            direct: drives.len() == coordinates.len()
+                && drives
+                    .iter()
+                    .enumerate()
+                    .all(|(i, d)| d.coordinate == i && d.is_direct()),
             coordinates,
+            coordinate_rotational,
+            coordinate_ranges,
+            drives,
+            dependents,
+            sources,
         })
     }
 
@@ -341,10 +645,147 @@ impl OsimModel {
         self.document.bodies.iter().position(|b| b.name == name)
     }
 
-    /// Inverse dynamics `tau = M(q) qdd + C(q, qd) qd + g(q)` with the document's gravity
-    /// (N·m or N per DOF). `data` must hold forward kinematics for `q`; `scratch` has length
-    /// `nv`. Allocates nothing.
+    /// Number of free coordinates.
+    pub fn nq(&self) -> usize {
+        self.coordinates.len()
+    }
+
+    /// The skeleton's DOF values (the moving transform axes) at the coordinates `q`:
+    /// `q_axes[k] = h_k(q[c_k])` (see [`AxisDrive`]). `q` has length [`Self::nq`], `q_axes`
+    /// `model.nv()`.
+    pub fn axis_positions(&self, q: &[f64], q_axes: &mut [f64]) {
+        for (qa, d) in q_axes.iter_mut().zip(&self.drives) {
+            *qa = d.evaluate(q[d.coordinate]).0;
+        }
+    }
+
+    /// The skeleton's DOF positions, speeds and accelerations at coordinates `q`, speeds `qd`
+    /// and accelerations `qdd`: `h(q)`, `h'(q) qd` and `h'(q) qdd + h''(q) qd^2` per axis.
+    /// The three outputs (`axes`) have length `3 * model.nv()`, positions first.
+    pub fn axis_state(&self, q: &[f64], qd: &[f64], qdd: &[f64], axes: &mut [f64]) {
+        let nv = self.drives.len();
+        let (pos, rest) = axes.split_at_mut(nv);
+        let (vel, acc) = rest.split_at_mut(nv);
+        for (k, d) in self.drives.iter().enumerate() {
+            let c = d.coordinate;
+            let (h, dh, ddh) = d.evaluate(q[c]);
+            pos[k] = h;
+            vel[k] = dh * qd[c];
+            acc[k] = dh * qdd[c] + ddh * qd[c] * qd[c];
+        }
+    }
+
+    /// `out = J^T v`, with `J = d q_axes / d q` at `q`: a generalized force (or a length
+    /// derivative) over the skeleton's DOFs taken to the coordinates by virtual work.
+    /// `v` has length `model.nv()`, `out` [`Self::nq`].
+    pub fn to_coordinates(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        for (d, vk) in self.drives.iter().zip(v) {
+            let c = d.coordinate;
+            let dh = if d.is_direct() {
+                1.0
+            } else {
+                d.evaluate(q[c]).1
+            };
+            out[c] += dh * vk;
+        }
+    }
+
+    /// Forward kinematics at the coordinates `q` into `data`; `q_axes` (length
+    /// `model.nv()`) receives the DOF values.
+    pub fn forward_kinematics(&self, data: &mut Data, q: &[f64], q_axes: &mut [f64]) -> Result<()> {
+        self.check_coordinates("q", q)?;
+        self.axis_positions(q, q_axes);
+        skeleton::kinematics::forward_kinematics(&self.model, data, q_axes)?;
+        Ok(())
+    }
+
+    /// The value of a document coordinate (free, locked or dependent) at the coordinates
+    /// `q`, and its derivative with respect to the free coordinate it moves with.
+    pub fn coordinate_value(
+        &self,
+        source: &CoordinateSource,
+        q: &[f64],
+    ) -> (f64, Option<(usize, f64)>) {
+        match *source {
+            CoordinateSource::Free(i) => (q[i], Some((i, 1.0))),
+            CoordinateSource::Fixed(v) => (v, None),
+            CoordinateSource::Dependent(k) => {
+                let d = &self.dependents[k];
+                let (v, dv) = d.function.value_and_slope(q[d.independent]);
+                (v, Some((d.independent, dv)))
+            }
+        }
+    }
+
+    /// Where the coordinate `name`'s value comes from, `None` when no joint has it.
+    pub fn coordinate_source(&self, name: &str) -> Option<&CoordinateSource> {
+        self.sources.iter().find(|(n, _)| n == name).map(|(_, s)| s)
+    }
+
+    /// Length of the scratch [`Self::inverse_dynamics`] needs: `nv` with no coupling,
+    /// `5 nv` otherwise (`nv = model.nv()`).
+    pub fn scratch_len(&self) -> usize {
+        if self.direct {
+            self.model.nv()
+        } else {
+            5 * self.model.nv()
+        }
+    }
+
+    fn check_coordinates(&self, what: &str, v: &[f64]) -> Result<()> {
+        if v.len() != self.nq() {
+            return Err(OsimError::Invalid(format!(
+                "{what} has {} values for {} coordinates",
+                v.len(),
+                self.nq()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Inverse dynamics at the coordinates: `tau = J^T tau_axes`, where `tau_axes = M qdd_a +
+    /// C qd_a + g` is the skeleton's at the axes' state ([`Self::axis_state`]) with the
+    /// document's gravity (N·m or N per free coordinate; the coupler's constraint force does
+    /// no work along the coordinates and is not in `tau`). `data` must hold forward
+    /// kinematics for `q` ([`Self::forward_kinematics`]); `scratch` has length
+    /// [`Self::scratch_len`], `q`, `qd`, `qdd` and `tau` length [`Self::nq`]. Allocates
+    /// nothing.
     pub fn inverse_dynamics(
+        &self,
+        data: &mut Data,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        scratch: &mut [f64],
+        tau: &mut [f64],
+    ) -> Result<()> {
+        for (what, v) in [("q", q), ("qd", qd), ("qdd", qdd), ("tau", &*tau)] {
+            self.check_coordinates(what, v)?;
+        }
+        if scratch.len() != self.scratch_len() {
+            return Err(OsimError::Invalid(format!(
+                "the scratch has length {}, not {}",
+                scratch.len(),
+                self.scratch_len()
+            )));
+        }
+        if self.direct {
+            return self.axis_inverse_dynamics(data, q, qd, qdd, scratch, tau);
+        }
+        let nv = self.model.nv();
+        let (state, rest) = scratch.split_at_mut(3 * nv);
+        let (tau_axes, g) = rest.split_at_mut(nv);
+        self.axis_state(q, qd, qdd, state);
+        let (pos, rest) = state.split_at(nv);
+        let (vel, acc) = rest.split_at(nv);
+        self.axis_inverse_dynamics(data, pos, vel, acc, g, tau_axes)?;
+        self.to_coordinates(q, tau_axes, tau);
+        Ok(())
+    }
+
+    /// The skeleton's inverse dynamics over its DOFs (the axes) with the document's gravity.
+    fn axis_inverse_dynamics(
         &self,
         data: &mut Data,
         q: &[f64],

@@ -19,7 +19,7 @@ use skeleton::{Data, JointKind};
 
 use crate::document::PathPointKind;
 use crate::error::{OsimError, Result};
-use crate::model::{OsimModel, body_fixed_xyz};
+use crate::model::{CoordinateSource, OsimModel, body_fixed_xyz};
 
 /// A wrap surface placed on a body.
 #[derive(Debug, Clone)]
@@ -34,12 +34,9 @@ pub struct PlacedWrap {
     pub surface: WrapSurface,
 }
 
-/// What a path's coordinate-dependent point reads: the DOF index, or the locked value.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum CoordRef {
-    Dof(usize),
-    Fixed(f64),
-}
+/// What a path's coordinate-dependent point reads: a free coordinate, a locked value or a
+/// dependent coordinate (see [`CoordinateSource`]).
+type CoordRef = CoordinateSource;
 
 #[derive(Debug, Clone)]
 enum PointKind {
@@ -73,17 +70,11 @@ pub struct PathSet {
 }
 
 fn coord_ref(model: &OsimModel, name: &str) -> Result<CoordRef> {
-    if let Some(i) = model.coordinates.iter().position(|c| c == name) {
-        return Ok(CoordRef::Dof(i));
-    }
-    for j in &model.document.joints {
-        if let Some(c) = j.coordinates.iter().find(|c| c.name == name) {
-            return Ok(CoordRef::Fixed(c.default_value));
-        }
-    }
-    Err(OsimError::Invalid(format!(
-        "a path point reads the coordinate {name:?}, which no joint has"
-    )))
+    model.coordinate_source(name).cloned().ok_or_else(|| {
+        OsimError::Invalid(format!(
+            "a path point reads the coordinate {name:?}, which no joint has"
+        ))
+    })
 }
 
 impl PathSet {
@@ -186,6 +177,8 @@ struct Anchor {
 pub struct PathEvaluator {
     anchors: Vec<Anchor>,
     force: Vec<DVec3>,
+    /// `dL/dq_axes` over the skeleton's DOFs (coupled models).
+    dl_axes: Vec<f64>,
 }
 
 fn segment_length(anchors: &[Anchor], k: usize) -> f64 {
@@ -204,8 +197,10 @@ fn total_length(anchors: &[Anchor]) -> f64 {
 }
 
 impl PathEvaluator {
-    /// Length of muscle `m`'s path at the posture `q` whose forward kinematics `data` holds,
-    /// and `dl_dq` (length `nv`) its derivative. Returns the length (m).
+    /// Length of muscle `m`'s path at the coordinates `q` (length [`OsimModel::nq`]) whose
+    /// forward kinematics `data` holds ([`OsimModel::forward_kinematics`]), and `dl_dq`
+    /// (length `nq`) its derivative with respect to the coordinates: `J^T dL/dq_axes` for the
+    /// bodies' motion plus the moving points' own terms. Returns the length (m).
     pub fn evaluate(
         &mut self,
         model: &OsimModel,
@@ -216,10 +211,7 @@ impl PathEvaluator {
         dl_dq: &mut [f64],
     ) -> f64 {
         let path = &set.paths[m];
-        let value = |c: CoordRef| match c {
-            CoordRef::Dof(i) => q[i],
-            CoordRef::Fixed(v) => v,
-        };
+        let value = |c: &CoordRef| model.coordinate_value(c, q).0;
         self.anchors.clear();
         for (k, pt) in path.points.iter().enumerate() {
             let w = model.world_from_body(data, pt.body);
@@ -229,7 +221,7 @@ impl PathEvaluator {
                 PointKind::Fixed => {}
                 PointKind::Conditional(c, lo, hi) => {
                     // Active within its range widened by 1e-5 at both ends, as OpenSim's.
-                    let v = value(*c);
+                    let v = value(c);
                     if !(v >= *lo - 1e-5 && v <= *hi + 1e-5) {
                         continue;
                     }
@@ -239,17 +231,17 @@ impl PathEvaluator {
                         if let Some((c, func)) = entry {
                             // The coordinate clamped to its range, as OpenSim's; no slope
                             // outside it.
-                            let (x, inside) = match *c {
-                                CoordRef::Dof(i) => {
-                                    let (lo, hi) = (model.model.lower[i], model.model.upper[i]);
-                                    (q[i].clamp(lo, hi), q[i] >= lo && q[i] <= hi)
-                                }
-                                CoordRef::Fixed(v) => (v, false),
+                            let (x, d) = model.coordinate_value(c, q);
+                            let (lo, hi) = match c {
+                                CoordRef::Free(i) => model.coordinate_ranges[*i],
+                                CoordRef::Dependent(k) => model.dependents[*k].range,
+                                CoordRef::Fixed(_) => (x, x),
                             };
-                            let (v, dv) = func.value_and_slope(x);
+                            let inside = x >= lo && x <= hi;
+                            let (v, dv) = func.value_and_slope(x.clamp(lo, hi));
                             loc[axis] = v;
-                            if let (CoordRef::Dof(i), true) = (*c, inside) {
-                                moving[axis] = (i, w.matrix3 * (DVec3::AXES[axis] * dv));
+                            if let (Some((i, dx)), true) = (d, inside) {
+                                moving[axis] = (i, w.matrix3 * (DVec3::AXES[axis] * (dv * dx)));
                             }
                         }
                     }
@@ -343,22 +335,26 @@ impl PathEvaluator {
                 self.force[k + 1] += u;
             }
         }
-        // dL/dq_i = sum over anchors moved by DOF i of force . dp/dq_i.
-        dl_dq.fill(0.0);
+        // dL/dq_i = sum over anchors moved by DOF i of force . dp/dq_i; with coupled axes,
+        // over the axes first, then taken to the coordinates (J^T).
         let mdl = &model.model;
+        let mut axes = std::mem::take(&mut self.dl_axes);
+        let dl_axes: &mut [f64] = if model.direct {
+            dl_dq
+        } else {
+            axes.clear();
+            axes.resize(mdl.nv(), 0.0);
+            &mut axes
+        };
+        dl_axes.fill(0.0);
         for (a, g) in self.anchors.iter().zip(&self.force) {
-            for &(i, dp) in &a.moving {
-                if i != usize::MAX {
-                    dl_dq[i] += g.dot(dp);
-                }
-            }
             let Some(mut j) = model.bodies[a.body].joint else {
                 continue;
             };
             loop {
                 let f = &data.world_from_joint[j];
                 let axis = f.matrix3.z_axis;
-                dl_dq[j] += match mdl.kinds[j] {
+                dl_axes[j] += match mdl.kinds[j] {
                     JointKind::Revolute => axis.dot((a.p - f.translation).cross(*g)),
                     JointKind::Prismatic => axis.dot(*g),
                 };
@@ -367,6 +363,18 @@ impl PathEvaluator {
                     break;
                 }
                 j = p;
+            }
+        }
+        if !model.direct {
+            model.to_coordinates(q, &axes, dl_dq);
+        }
+        self.dl_axes = axes;
+        // The moving points' own terms, in the coordinates.
+        for (a, g) in self.anchors.iter().zip(&self.force) {
+            for &(i, dp) in &a.moving {
+                if i != usize::MAX {
+                    dl_dq[i] += g.dot(dp);
+                }
             }
         }
         length

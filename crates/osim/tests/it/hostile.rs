@@ -71,9 +71,14 @@ fn bad_numbers_and_names_are_named() {
 #[test]
 fn unsupported_elements_are_named_not_skipped() {
     let base = arm26_text();
+    // A coordinate coupler reading two independent coordinates (one is handled).
     let coupled = base.replacen(
-        "<LinearFunction>\n\t\t\t\t\t\t\t\t\t\t\t<coefficients> 1 0</coefficients>\n\t\t\t\t\t\t\t\t\t\t</LinearFunction>",
-        "<SimmSpline><x> 0 1 2</x><y> 0 0.5 2</y></SimmSpline>",
+        "<ConstraintSet>\n\t\t\t<objects />",
+        "<ConstraintSet><objects><CoordinateCouplerConstraint name=\"c\">\
+         <dependent_coordinate_name>r_shoulder_elev</dependent_coordinate_name>\
+         <independent_coordinate_names>r_elbow_flex r_elbow_flex</independent_coordinate_names>\
+         <coupled_coordinates_function><LinearFunction><coefficients>1 0</coefficients>\
+         </LinearFunction></coupled_coordinates_function></CoordinateCouplerConstraint></objects>",
         1,
     );
     assert_ne!(coupled, base);
