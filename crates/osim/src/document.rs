@@ -943,6 +943,13 @@ impl<'a, 'i> Reader<'a, 'i> {
                     )));
                 }
             };
+            let scale = number(c, "scale_factor", Some(1.0))?;
+            if scale != 1.0 {
+                return Err(OsimError::Unsupported(format!(
+                    "{} has the scale_factor {scale} (1 is handled)",
+                    what(c)
+                )));
+            }
             let f = child(c, "coupled_coordinates_function").ok_or_else(|| {
                 invalid(format!("{} has no coupled_coordinates_function", what(c)))
             })?;

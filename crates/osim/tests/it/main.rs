@@ -1,4 +1,5 @@
 //! Integration tests of the osim crate.
 mod arm26;
+mod coupled;
 mod hostile;
 mod static_opt;
