@@ -1,7 +1,8 @@
 //! Inverse dynamics and static optimization over a motion, as OpenSim's analyze tool runs
 //! them on a coordinates file.
 //!
-//! Coordinates ([`CoordinateMotion::from_storage`]): each free coordinate's column, padded by
+//! Coordinates ([`CoordinateMotion::from_storage`]): each free coordinate's column (a column
+//! of a coordinate that a coordinate coupler sets is not read: the coupler gives it), padded by
 //! half the row count and low-pass filtered when a cut-off is given (resampled first onto a
 //! uniform grid when the times are not uniform), in radians; speeds are the knot slopes of
 //! the natural quintic spline through the coordinates and accelerations those of the spline
@@ -9,7 +10,8 @@
 //! row at or before the start time to the last row at or before the end time.
 //!
 //! Static optimization per row: inverse dynamics `tau = M qdd + C qd + g` (the skeleton's
-//! RNEA with the document's gravity), each muscle's path length `L`, its derivative and its
+//! RNEA with the document's gravity, over the free coordinates through the coupled axes: see
+//! [`crate::model`]), each muscle's path length `L`, its derivative and its
 //! lengthening speed `dL/dt = (dL/dq) qd`; the force per unit activation `F0` is `F_max`, or
 //! with muscle physiology the muscle model's capacity ([`muscle::hill::Thelen2003::capacity`]
 //! for `Thelen2003Muscle_Deprecated`, [`muscle::hill::Millard2012::capacity`] for

@@ -7,7 +7,9 @@
 //! `socket_child_frame`; a `Ground`; path points name a `socket_parent_frame`). Every element
 //! that would change the mechanics and is not handled is an [`OsimError::Unsupported`] naming
 //! it; elements with no effect on kinematics, dynamics or muscles (display, controllers,
-//! probes, contact geometry) are listed in [`Document::warnings`].
+//! probes, contact geometry) are listed in [`Document::warnings`]. Of the constraints, the
+//! enforced `CoordinateCouplerConstraint`s are read ([`CouplerDoc`]); disabled or not enforced
+//! ones are warnings, other enforced constraints unsupported.
 
 use glam::DVec3;
 use roxmltree::Node;

@@ -1,5 +1,6 @@
-//! An OpenSim model as a skeleton [`Model`]: one DOF per free coordinate, bodies on the joint
-//! frames that carry them, the ground turned so that gravity points down the world's `-z`.
+//! An OpenSim model as a skeleton [`Model`]: one DOF per moving transform axis, bodies on the
+//! joint frames that carry them, the ground turned so that gravity points down the world's `-z`;
+//! and the map from the free coordinates `q` (what motion files and callers use) to the axes.
 //!
 //! Conventions. OpenSim's ground frame `G` is mapped to the world by one rotation
 //! `world_from_ground` chosen so that the document's gravity points along `-z` (OpenSim's
@@ -7,13 +8,24 @@
 //! on the parent body and `M` on the child; `X_GC = X_GP * X_PF * X_FM(q) * X_CM^-1`, where
 //! `X_FM` is a translation along the F-axes of `translation1..3`, followed by the rotations
 //! `rotation1..3`, each about its axis in the frame turned by the rotations before it.
-//! Orientations are body-fixed X-Y-Z angles. Each free coordinate drives exactly one
-//! transform axis through `LinearFunction` of slope +1 or -1 (any intercept): it becomes a
-//! revolute or prismatic DOF whose `q` equals the coordinate (rad or m), so motion files map
-//! column for column. Locked coordinates and `Constant` axes are fixed at their values.
-//! Coordinate-coupled axes (splines of a coordinate, one coordinate on two axes) are
-//! refused as unsupported.
-
+//! Orientations are body-fixed X-Y-Z angles.
+//!
+//! Coordinates and axes. Every transform axis reading a coordinate whose function is not
+//! constant becomes a revolute (rotation) or prismatic (translation) DOF of the skeleton
+//! ([`OsimModel::drives`]): its value is `q_a = h(q_c) = f(g(q_c))` of one free coordinate
+//! `q_c`, with `f` the axis's function (any of [`Function`]) and `g` the function of the
+//! `CoordinateCouplerConstraint` setting the coordinate the axis reads (the identity when that
+//! coordinate is free). A `LinearFunction` of slope +1 or -1 is `q_a = q` with the sign and
+//! intercept in the DOF's frame, so a model with no coupling has one DOF per free coordinate,
+//! in the same order and equal to it ([`OsimModel::direct`]). A coordinate may drive several
+//! axes. Locked coordinates (and dependents of locked ones) and `Constant` axes are fixed.
+//! With `J = dq_a/dq` (one nonzero per row, `h'`): speeds `qd_a = J qd`, accelerations
+//! `qdd_a = J qdd + h'' qd^2`, generalized forces `tau = J^T tau_a` (virtual work; the
+//! coupler's constraint force does no work along `q`) and moment arms `r = -dL/dq = J^T r_a`.
+//! A coordinate set by an enforced coupler is not free (not in [`OsimModel::coordinates`]);
+//! motion-file columns for it are not read. Refused, named: two independent coordinates,
+//! a coupler's dependent coordinate locked or set twice, a coupler reading another's dependent
+//! (chains and cycles), a `scale_factor` other than 1, an axis reading two coordinates.
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 use skeleton::{Data, Joint, JointKind, Model, ModelBuilder};
 

@@ -8,7 +8,9 @@
 //! points of wraps placed before it), takes the segment whose wrapping adds the least length
 //! and inserts its two tangent points; with several wraps the whole set is repeated until the
 //! length changes by less than 0.5 mm (at most 8 passes), as OpenSim does.
-//! The derivative `dL/dq` holds each tangent point fixed on its wrap surface's body (the
+//! The derivative `dL/dq` (over the free coordinates: the skeleton's axes' derivatives taken
+//! through `J^T`, a moving or conditional point reading a dependent coordinate through its
+//! coupler) holds each tangent point fixed on its wrap surface's body (the
 //! envelope theorem for a shortest path; it is also the generalized force per newton of
 //! tension that the path applies to the bodies). A moment arm is `-dL/dq`.
 //! [`PathEvaluator::evaluate`] allocates nothing once its buffers have grown to the path.
