@@ -26,6 +26,8 @@
 //! motion-file columns for it are not read. Refused, named: two independent coordinates,
 //! a coupler's dependent coordinate locked or set twice, a coupler reading another's dependent
 //! (chains and cycles), a `scale_factor` other than 1, an axis reading two coordinates.
+use std::collections::{HashMap, HashSet};
+
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 use skeleton::{Data, Joint, JointKind, Model, ModelBuilder};
 
@@ -169,6 +171,10 @@ enum Resolved<'d> {
 struct Couplings<'d> {
     all: Vec<&'d CoordinateDoc>,
     couplers: &'d [CouplerDoc],
+    /// The first coordinate of each name.
+    by_name: HashMap<&'d str, &'d CoordinateDoc>,
+    /// The coupler setting each dependent coordinate.
+    by_dependent: HashMap<&'d str, &'d CouplerDoc>,
 }
 
 impl<'d> Couplings<'d> {
@@ -178,11 +184,17 @@ impl<'d> Couplings<'d> {
             .iter()
             .flat_map(|j| &j.coordinates)
             .collect();
-        let this = Couplings {
+        let mut by_name = HashMap::new();
+        for c in &all {
+            by_name.entry(c.name.as_str()).or_insert(*c);
+        }
+        let mut this = Couplings {
             all,
             couplers: &document.couplers,
+            by_name,
+            by_dependent: HashMap::new(),
         };
-        let mut dependent: std::collections::HashSet<&str> = Default::default();
+        let mut dependent: HashSet<&str> = HashSet::new();
         for c in this.couplers {
             let named = |n: &str| {
                 this.find(n).ok_or_else(|| {
@@ -213,6 +225,11 @@ impl<'d> Couplings<'d> {
                 )));
             }
         }
+        this.by_dependent = this
+            .couplers
+            .iter()
+            .map(|c| (c.dependent.as_str(), c))
+            .collect();
         for c in this.couplers {
             if dependent.contains(c.independent.as_str()) {
                 return Err(OsimError::Unsupported(format!(
@@ -225,11 +242,11 @@ impl<'d> Couplings<'d> {
     }
 
     fn find(&self, name: &str) -> Option<&'d CoordinateDoc> {
-        self.all.iter().find(|c| c.name == name).copied()
+        self.by_name.get(name).copied()
     }
 
     fn coupler(&self, dependent: &str) -> Option<&'d CouplerDoc> {
-        self.couplers.iter().find(|c| c.dependent == dependent)
+        self.by_dependent.get(dependent).copied()
     }
 
     fn is_free(&self, c: &CoordinateDoc) -> bool {
@@ -260,32 +277,34 @@ impl<'d> Couplings<'d> {
     ) -> (Vec<DependentCoordinate>, Vec<(String, CoordinateSource)>) {
         let mut dependents = Vec::new();
         let mut sources: Vec<(String, CoordinateSource)> = Vec::new();
+        let index: HashMap<&str, usize> = coordinates
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.as_str(), i))
+            .collect();
+        let mut seen: HashSet<&str> = HashSet::new();
         for c in &self.all {
-            if sources.iter().any(|(n, _)| n == &c.name) {
+            if !seen.insert(c.name.as_str()) {
                 continue;
             }
             let source = match self.resolve(&c.name) {
                 Resolved::Fixed(v) => CoordinateSource::Fixed(v),
-                Resolved::Free(free, None) => {
-                    match coordinates.iter().position(|n| n == &free.name) {
-                        Some(i) => CoordinateSource::Free(i),
-                        None => CoordinateSource::Fixed(free.default_value),
+                Resolved::Free(free, None) => match index.get(free.name.as_str()).copied() {
+                    Some(i) => CoordinateSource::Free(i),
+                    None => CoordinateSource::Fixed(free.default_value),
+                },
+                Resolved::Free(free, Some(g)) => match index.get(free.name.as_str()).copied() {
+                    Some(i) => {
+                        dependents.push(DependentCoordinate {
+                            name: c.name.clone(),
+                            independent: i,
+                            function: g.clone(),
+                            range: c.range,
+                        });
+                        CoordinateSource::Dependent(dependents.len() - 1)
                     }
-                }
-                Resolved::Free(free, Some(g)) => {
-                    match coordinates.iter().position(|n| n == &free.name) {
-                        Some(i) => {
-                            dependents.push(DependentCoordinate {
-                                name: c.name.clone(),
-                                independent: i,
-                                function: g.clone(),
-                                range: c.range,
-                            });
-                            CoordinateSource::Dependent(dependents.len() - 1)
-                        }
-                        None => CoordinateSource::Fixed(g.value(free.default_value)),
-                    }
-                }
+                    None => CoordinateSource::Fixed(g.value(free.default_value)),
+                },
             };
             sources.push((c.name.clone(), source));
         }
@@ -329,7 +348,8 @@ impl OsimModel {
         let couplings = Couplings::new(&document)?;
         let mut coordinates: Vec<String> = Vec::new();
         let mut drives: Vec<AxisDrive> = Vec::new();
-        let mut dof_names: std::collections::HashSet<String> = Default::default();
+        let mut dof_names: HashSet<String> = HashSet::new();
+        let mut coordinate_index: HashMap<String, usize> = HashMap::new();
         let mut done = vec![false; document.joints.len()];
         let mut child_seen = vec![false; nb];
         for j in &document.joints {
@@ -445,13 +465,12 @@ impl OsimModel {
                         }
                         None => (axis.axis, axis.function.clone()),
                     };
-                    let ci = match coordinates.iter().position(|c| c == &free.name) {
-                        Some(i) => i,
-                        None => {
+                    let ci = *coordinate_index
+                        .entry(free.name.clone())
+                        .or_insert_with(|| {
                             coordinates.push(free.name.clone());
                             coordinates.len() - 1
-                        }
-                    };
+                        });
                     let drive = AxisDrive {
                         coordinate: ci,
                         coupler: coupler.cloned(),
@@ -549,7 +568,8 @@ impl OsimModel {
         }
         // Free coordinates that move no axis still are coordinates (motion files list them).
         for c in couplings.all.iter().filter(|c| couplings.is_free(c)) {
-            if !coordinates.contains(&c.name) {
+            if !coordinate_index.contains_key(&c.name) {
+                coordinate_index.insert(c.name.clone(), coordinates.len());
                 coordinates.push(c.name.clone());
             }
         }
