@@ -1,7 +1,8 @@
 //! Inverse dynamics and static optimization over a motion, as OpenSim's analyze tool runs
 //! them on a coordinates file.
 //!
-//! Coordinates ([`CoordinateMotion::from_storage`]): each free coordinate's column, padded by
+//! Coordinates ([`CoordinateMotion::from_storage`]): each free coordinate's column (a column
+//! of a coordinate that a coordinate coupler sets is not read: the coupler gives it), padded by
 //! half the row count and low-pass filtered when a cut-off is given (resampled first onto a
 //! uniform grid when the times are not uniform), in radians; speeds are the knot slopes of
 //! the natural quintic spline through the coordinates and accelerations those of the spline
@@ -9,7 +10,8 @@
 //! row at or before the start time to the last row at or before the end time.
 //!
 //! Static optimization per row: inverse dynamics `tau = M qdd + C qd + g` (the skeleton's
-//! RNEA with the document's gravity), each muscle's path length `L`, its derivative and its
+//! RNEA with the document's gravity, over the free coordinates through the coupled axes: see
+//! [`crate::model`]), each muscle's path length `L`, its derivative and its
 //! lengthening speed `dL/dt = (dL/dq) qd`; the force per unit activation `F0` is `F_max`, or
 //! with muscle physiology the muscle model's capacity ([`muscle::hill::Thelen2003::capacity`]
 //! for `Thelen2003Muscle_Deprecated`, [`muscle::hill::thelen_rigid_tendon_capacity`] for
@@ -56,7 +58,7 @@ impl CoordinateMotion {
         storage: &Storage,
         lowpass_hz: Option<f64>,
     ) -> Result<CoordinateMotion> {
-        let nv = model.model.nv();
+        let nv = model.nq();
         if storage.rows() < 4 {
             return Err(OsimError::Storage(format!(
                 "{} rows; four or more are needed",
@@ -101,7 +103,7 @@ impl CoordinateMotion {
         }
         if storage.in_degrees {
             for (k, col) in columns.iter_mut().enumerate() {
-                if model.model.kinds[k] == skeleton::JointKind::Revolute {
+                if model.coordinate_rotational[k] {
                     for v in col.iter_mut() {
                         *v = v.to_radians();
                     }
@@ -194,6 +196,8 @@ pub struct StaticOptimizer {
     paths: PathSet,
     eval: PathEvaluator,
     data: Data,
+    /// The skeleton's DOF values at the frame's coordinates.
+    q_axes: Vec<f64>,
     models: Vec<Capacity>,
     fmax: Vec<f64>,
     lb: Vec<f64>,
@@ -218,7 +222,7 @@ impl StaticOptimizer {
     /// Errors: the paths of the model's muscles cannot be evaluated, or it has no muscles.
     pub fn new(model: &OsimModel, options: StaticOptimizationOptions) -> Result<StaticOptimizer> {
         let paths = PathSet::new(model)?;
-        let (nm, nv) = (model.document.muscles.len(), model.model.nv());
+        let (nm, nv) = (model.document.muscles.len(), model.nq());
         if nm == 0 {
             return Err(OsimError::Invalid("the model has no muscles".into()));
         }
@@ -267,6 +271,7 @@ impl StaticOptimizer {
             paths,
             eval: PathEvaluator::default(),
             data: Data::new(&model.model),
+            q_axes: vec![0.0; model.model.nv()],
             models,
             fmax: model
                 .document
@@ -290,7 +295,7 @@ impl StaticOptimizer {
             coefficients: vec![0.0; nv * nm],
             hinv,
             zeros: vec![0.0; nm],
-            scratch: vec![0.0; nv],
+            scratch: vec![0.0; model.scratch_len()],
             torques: vec![0.0; nv],
             capacity: vec![0.0; nm],
             lengths: vec![0.0; nm],
@@ -308,8 +313,8 @@ impl StaticOptimizer {
         qdd: &[f64],
         activations: &mut [f64],
     ) -> Result<QpStatus> {
-        let (nm, nv) = (self.fmax.len(), model.model.nv());
-        skeleton::kinematics::forward_kinematics(&model.model, &mut self.data, q)?;
+        let (nm, nv) = (self.fmax.len(), model.nq());
+        model.forward_kinematics(&mut self.data, q, &mut self.q_axes)?;
         model.inverse_dynamics(
             &mut self.data,
             q,
@@ -378,7 +383,13 @@ pub fn static_optimization(
         )));
     }
     let mut so = StaticOptimizer::new(model, options)?;
-    let (nm, nv) = (model.document.muscles.len(), model.model.nv());
+    let (nm, nv) = (model.document.muscles.len(), model.nq());
+    if motion.nv != nv {
+        return Err(OsimError::Invalid(format!(
+            "the motion has {} coordinates, the model {nv}",
+            motion.nv
+        )));
+    }
     let rows = motion.rows_between(t0, t1);
     let mut out = StaticOptimizationResult {
         muscles: model
@@ -447,9 +458,12 @@ impl StaticOptimizationResult {
                 .coordinates
                 .iter()
                 .enumerate()
-                .map(|(k, c)| match model.model.kinds[k] {
-                    skeleton::JointKind::Revolute => format!("{c}_moment"),
-                    skeleton::JointKind::Prismatic => format!("{c}_force"),
+                .map(|(k, c)| {
+                    if model.coordinate_rotational.get(k).copied().unwrap_or(true) {
+                        format!("{c}_moment")
+                    } else {
+                        format!("{c}_force")
+                    }
                 })
                 .collect(),
             times: self.times.clone(),
