@@ -10,16 +10,39 @@ fn data(name: &str) -> std::path::PathBuf {
     std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/opensim")).join(name)
 }
 
-fn bench(c: &mut Criterion) {
+/// arm26 with its muscles as `class` (as OpenSim's test renames them).
+fn arm26_as(class: &str) -> OsimModel {
     let text = std::fs::read_to_string(data("arm26.osim")).expect("arm26.osim");
     let text = text
-        .replace("<Thelen2003Muscle ", "<Thelen2003Muscle_Deprecated ")
-        .replace("</Thelen2003Muscle>", "</Thelen2003Muscle_Deprecated>");
-    let model = OsimModel::from_xml(&text).expect("model");
+        .replace("<Thelen2003Muscle ", &format!("<{class} "))
+        .replace("</Thelen2003Muscle>", &format!("</{class}>"));
+    OsimModel::from_xml(&text).expect("model")
+}
+
+fn bench(c: &mut Criterion) {
     let mot = Storage::load(&data("arm26_InverseKinematics.mot")).expect("motion");
-    let motion = CoordinateMotion::from_storage(&model, &mot, Some(6.0)).expect("coordinates");
-    let rows: Vec<usize> = motion.rows_between(0.25, 0.75).collect();
-    for physiology in [true, false] {
+    let cases = [
+        (
+            "arm26 frame, muscle physiology",
+            "Thelen2003Muscle_Deprecated",
+            true,
+        ),
+        ("arm26 frame, F_max", "Thelen2003Muscle_Deprecated", false),
+        (
+            "arm26 frame, Thelen2003Muscle physiology",
+            "Thelen2003Muscle",
+            true,
+        ),
+        (
+            "arm26 frame, Millard2012 physiology",
+            "Millard2012EquilibriumMuscle",
+            true,
+        ),
+    ];
+    for (name, class, physiology) in cases {
+        let model = arm26_as(class);
+        let motion = CoordinateMotion::from_storage(&model, &mot, Some(6.0)).expect("coordinates");
+        let rows: Vec<usize> = motion.rows_between(0.25, 0.75).collect();
         let mut so = StaticOptimizer::new(
             &model,
             StaticOptimizationOptions {
@@ -29,11 +52,6 @@ fn bench(c: &mut Criterion) {
         .expect("so");
         let mut a = vec![0.0; model.document.muscles.len()];
         let mut k = 0;
-        let name = if physiology {
-            "arm26 frame, muscle physiology"
-        } else {
-            "arm26 frame, F_max"
-        };
         c.bench_function(name, |b| {
             b.iter(|| {
                 let (q, qd, qdd) = motion.row(rows[k % rows.len()]);
