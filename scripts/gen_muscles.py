@@ -37,6 +37,24 @@ left side. Frame conventions of the sources:
   send the shorter path round the back and make brachialis an extensor. The shoulder's
   ellipsoids and the glenoid cylinder are not transferred (our shoulder girdle differs from
   arm26's fixed base).
+* Shoulder girdle (DAS4): the clavicle and scapula frames are placed in DAS4's thorax by the
+  model's own joints (data/osim_joint_frames.csv: the sternoclavicular joint sc1-sc3 in the
+  thorax, the acromioclavicular joint ac1-ac3 in the clavicle, the glenohumeral centre gh1 in
+  the scapula) at the coordinates' default values (osim_joint_coordinates.csv), which are our
+  clavicle's q = 0 (crates/skeleton/src/body.rs). The lines from the thorax to the scapula or
+  the clavicle (trapezius, levator scapulae, rhomboids, serratus anterior, pectoralis minor)
+  keep DAS4's geometry from the incisura jugularis (our 'sternum' point); the clavicular
+  deltoid and pectoralis keep it from the glenohumeral centre (our shoulder joint centre),
+  like the scapulohumeral elements: each line keeps its DAS4 length and direction at q = 0.
+  Their girdle points move with our clavicle DOF.
+* Back and abdomen (gait2392 ercspn, intobl, extobl): gait2392's torso frame has its origin
+  at the lumbar joint ('back', in the pelvis at BACK_IN_PELVIS) and the pelvis's axes at zero
+  lumbar angles, so a torso point is BACK_IN_PELVIS + p in the pelvis and is placed from the
+  hip joint centre like the pelvis points. It is carried by our t12l1 segment: the torso
+  points lie 0.26-0.31 m above the hip (source size), at 0.69-0.72 of stature on our body,
+  between our T12/L1 (0.655) and T6/T7 (0.730) joints, so the lines span our two lumbar joints
+  (l4l5, t12l1), which together stand for gait2392's one lumbar joint, and not the thoracic
+  ones, which they do not reach.
 """
 import csv
 import json
@@ -122,6 +140,53 @@ R_FOREARM = align(osim(add(RADIUS_IN_ULNA, WRIST_IN_RADIUS)), DOWN)
 # the distal ulna) and of the humeral head of pronator teres come out near zero.
 
 
+def joint_frames():
+    return {(r["model"], r["joint"]): r for r in rows("osim_joint_frames.csv")}
+
+
+def coordinate_defaults(model):
+    return {r["coordinate"]: float(r["default_value"]) for r in rows("osim_joint_coordinates.csv")
+            if r["model"] == model}
+
+
+def axis_rotation(axis, t):
+    c, s_ = math.cos(t), math.sin(t)
+    return {"x": ((1, 0, 0), (0, c, -s_), (0, s_, c)),
+            "y": ((c, 0, s_), (0, 1, 0), (-s_, 0, c)),
+            "z": ((c, -s_, 0), (s_, c, 0), (0, 0, 1))}[axis]
+
+
+def matmul(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def chain_pose(model, joints):
+    """Pose (rotation rows, origin) of the child body of the last of `joints` in the parent
+    body of the first, at the coordinates' default values (osim_joint_frames.csv; every
+    rotation body-fixed, in the order of the file)."""
+    frames, defaults = joint_frames(), coordinate_defaults(model)
+    r, o = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], (0.0, 0.0, 0.0)
+    for j in joints:
+        f = frames[(model, j)]
+        if any(float(f[k]) != 0.0 for k in ("parent_rx_rad", "parent_ry_rad", "parent_rz_rad", "child_tx_m",
+                                            "child_ty_m", "child_tz_m", "child_rx_rad", "child_ry_rad",
+                                            "child_rz_rad")):
+            raise ValueError(f"{model} {j}: only a parent translation is handled")
+        o = add(o, rot(r, tuple(float(f[k]) for k in ("parent_tx_m", "parent_ty_m", "parent_tz_m"))))
+        for spec in f["rotations"].split(";"):
+            _, coordinate, axis = spec.split(":")
+            r = matmul(r, axis_rotation(axis, defaults[coordinate]))
+    return r, o
+
+
+SC_TO_CLAVICLE = ["sc1", "sc2", "sc3"]
+CLAVICLE_IN_THORAX = chain_pose("das4", SC_TO_CLAVICLE)
+SCAPULA_IN_THORAX = chain_pose("das4", SC_TO_CLAVICLE + ["ac1", "ac2", "ac3"])
+GH_IN_THORAX = chain_pose("das4", SC_TO_CLAVICLE + ["ac1", "ac2", "ac3", "gh1"])[1]
+_back = joint_frames()[("gait2392", "back")]
+BACK_IN_PELVIS = tuple(float(_back[k]) for k in ("parent_tx_m", "parent_ty_m", "parent_tz_m"))
+
+
 def forearm(p_ours):
     return rot(R_FOREARM, p_ours)
 
@@ -153,7 +218,13 @@ ATTACHMENTS = {
                    note="DAS4 thorax (origin at the incisura jugularis); scale: upper arm"),
     "shoulder_girdle": dict(frame="segment:{s}_clavicle", landmark="{s}_shoulder",
                             scale=["{s}_shoulder", "{s}_elbow"], source_length_m=norm(ELBOW_IN_HUMERUS),
-                            note="arm26 base (scapula origins of biceps and triceps long head, which move with our clavicle DOF)"),
+                            note="arm26 base (scapula origins of biceps and triceps long head), DAS4 scapula_r of the scapulohumeral elements and clavicle_r of the clavicular deltoid and pectoralis, placed from the shoulder joint centre; they move with our clavicle DOF"),
+    "girdle": dict(frame="segment:{s}_clavicle", landmark="sternum", scale=["{s}_shoulder", "{s}_elbow"],
+                   source_length_m=norm(ELBOW_IN_HUMERUS),
+                   note="DAS4 clavicle_r and scapula_r points of the thorax-to-girdle muscles, placed in DAS4's thorax by its SC and AC joints at their default coordinates and from our 'sternum' point like the thorax points; they move with our clavicle DOF. Scale: upper arm"),
+    "torso": dict(frame="segment:t12l1_segment", landmark="{s}_hip", scale=["l_hip", "r_hip"],
+                  source_length_m=2 * HIP_IN_PELVIS[2],
+                  note="gait2392 torso (origin at its lumbar joint, placed from the hip joint centre through the pelvis); carried by our t12l1 segment, so the lines span the l4l5 and t12l1 joints; scale: hip joint spacing"),
     "upper_arm": dict(frame="segment:{s}_upper_arm", landmark="{s}_shoulder",
                       scale=["{s}_shoulder", "{s}_elbow"], source_length_m=norm(ELBOW_IN_HUMERUS),
                       note="arm26 r_humerus, DAS4 humerus_r"),
@@ -183,6 +254,15 @@ DAS4 = {"delt_scap": "deltoid_scapular", "supra_": "supraspinatus", "infra_": "i
 DAS4_SINGLE = {"ECRL": "extensor_carpi_radialis_longus", "ECRB": "extensor_carpi_radialis_brevis",
                "ECU": "extensor_carpi_ulnaris", "FCR": "flexor_carpi_radialis",
                "FCU": "flexor_carpi_ulnaris", "PL": "palmaris_longus", "PQ": "pronator_quadratus"}
+
+
+TRUNK = ["ercspn", "intobl", "extobl"]
+# DAS4 shoulder-girdle elements: from the thorax to the scapula or clavicle, and from the
+# clavicle to the humerus.
+GIRDLE_THORAX = {"trap_scap": "trapezius_scapular", "trap_clav_": "trapezius_clavicular",
+                 "lev_scap_": "levator_scapulae", "rhomboid_": "rhomboids",
+                 "serr_ant": "serratus_anterior", "pect_min_": "pectoralis_minor"}
+GIRDLE_HUMERUS = {"delt_clav_": "deltoid_clavicular", "pect_maj_c_": "pectoralis_major_clavicular"}
 
 
 SCAPULOHUMERAL = ("delt_scap", "supra_", "infra_", "ter_min_", "ter_maj_", "subscap", "coracobr_")
@@ -298,6 +378,8 @@ def point(r):
 def map_gait(body, p):
     if body == "pelvis":
         return "pelvis", osim(sub(p, HIP_IN_PELVIS))
+    if body == "torso":
+        return "torso", osim(sub(add(p, BACK_IN_PELVIS), HIP_IN_PELVIS))
     if body == "femur_r":
         return "thigh", osim(p)
     if body == "tibia_r":
@@ -393,6 +475,32 @@ def map_das(body, p):
     raise ValueError(body)
 
 
+def das_in_thorax(body, p):
+    """A DAS4 clavicle, scapula or thorax point in DAS4's thorax at the default coordinates."""
+    if body == "thorax":
+        return p
+    r, o = {"clavicle_r": CLAVICLE_IN_THORAX, "scapula_r": SCAPULA_IN_THORAX}[body]
+    return add(o, rot(r, p))
+
+
+def map_girdle_thorax(body, p):
+    if body == "thorax":
+        return "thorax", das(p)
+    return "girdle", das(das_in_thorax(body, p))
+
+
+def map_girdle_humerus(body, p):
+    if body == "clavicle_r":
+        return "shoulder_girdle", das(sub(das_in_thorax(body, p), GH_IN_THORAX))
+    if body == "humerus_r":
+        return map_das(body, p)
+    raise ValueError(body)
+
+
+def das_elements(names, prefix):
+    return [n for n in names if n.startswith(prefix) or n.startswith(prefix.rstrip("_")) and n[len(prefix) - 1:].isdigit()]
+
+
 def main():
     global GH_FIT
     muscles = {(r["model"], r["muscle"]): r for r in rows("osim_muscles.csv")}
@@ -400,6 +508,16 @@ def main():
     for r in rows("osim_muscle_path_points.csv"):
         points.setdefault((r["model"], r["muscle"]), []).append(r)
     GH_FIT = fit_glenohumeral(muscles, points)
+    global CHAIN_NOTE
+    r_scap, _ = SCAPULA_IN_THORAX
+    w, _t, _, _ = GH_FIT
+    # The fitted humerus orientation in DAS4's thorax against the thorax axes (ours hang the
+    # humerus along them): the angle of R_scapula R(w).
+    hum = [rot(r_scap, rotvec(w, e)) for e in ((1, 0, 0), (0, 1, 0), (0, 0, 1))]
+    trace = sum(hum[i][i] for i in range(3))
+    angle = math.degrees(math.acos(max(-1.0, min(1.0, (trace - 1.0) / 2.0))))
+    sc = tuple(float(joint_frames()[("das4", "sc1")][k]) for k in ("parent_tx_m", "parent_ty_m", "parent_tz_m"))
+    CHAIN_NOTE = (sc, GH_IN_THORAX, angle)
     print("DAS4 humerus in scapula: w = (%.4f, %.4f, %.4f) rad, t = (%.4f, %.4f, %.4f) m, rms %.4f m over %d elements" % (*GH_FIT[0], *GH_FIT[1], GH_FIT[2], GH_FIT[3]))
     out = []
 
@@ -438,8 +556,16 @@ def main():
                 emit("das4", name, group, lambda b, p, _l: map_das(b, p))
     for name, group in DAS4_SINGLE.items():
         emit("das4", name, group, lambda b, p, _l: map_das(b, p))
+    for prefix, group in GIRDLE_THORAX.items():
+        for name in das_elements(das_names, prefix):
+            emit("das4", name, group, lambda b, p, _l: map_girdle_thorax(b, p))
+    for prefix, group in GIRDLE_HUMERUS.items():
+        for name in das_elements(das_names, prefix):
+            emit("das4", name, group, lambda b, p, _l: map_girdle_humerus(b, p))
+    for name in TRUNK:
+        emit("gait2392", name + "_r", name, lambda b, p, _l: map_gait(b, p))
     doc = {
-        "about": "Muscle paths of the right side, as offsets (m, source size) from our landmarks in our world axes at q = 0; generated by scripts/gen_muscles.py from data/ (osim_muscles.csv, osim_muscle_path_points.csv). pcsa_cm2 = Fmax / 60 N/cm^2, so that 600 kPa x PCSA (founding paper eq. 4) gives back the source's Fmax.",
+        "about": "Muscle paths of the right side, as offsets (m, source size) from our landmarks in our world axes at q = 0; generated by scripts/gen_muscles.py from data/ (osim_muscles.csv, osim_muscle_path_points.csv; joint frames from osim_joint_frames.csv and default coordinates from osim_joint_coordinates.csv). pcsa_cm2 = Fmax / 60 N/cm^2, so that 600 kPa x PCSA (founding paper eq. 4) gives back the source's Fmax.",
         "sources": {
             "gait2392": "OpenSim gait2392_thelen2003muscle.osim (opensim-models commit 20a888b): Delp et al. 1990, Anderson & Pandy 1999; CC BY 3.0",
             "arm26": "OpenSim arm26.osim (opensim-models commit 20a888b): Holzbaur, Murray & Delp 2005; CC BY 3.0",
@@ -451,8 +577,20 @@ def main():
             "DAS4 gives no glenohumeral position in its scapula frame: the humerus pose there (rotation vector w, offset t) was fitted to the lengths of the %d scapulohumeral elements (l_opt cos(pennation) + l_ts with the arm hanging): w = (%.4f, %.4f, %.4f) rad, t = (%.4f, %.4f, %.4f) m, rms length error %.4f m. Scapula points move with our clavicle DOF." % (GH_FIT[3], *GH_FIT[0], *GH_FIT[1], GH_FIT[2]),
             "DAS4 thorax points are placed from our 'sternum' point (DAS4's thorax origin is the incisura jugularis) and scaled by the upper-arm length ratio (the tables give no thorax size).",
             "Conditional path points are kept when active at the source's zero coordinates and moving points are fixed at their value there. Paths are piecewise straight through fixed points, except over a wrap surface: arm26's elbow cylinder TRI (from opensim-core's arm26.osim, data/opensim), over which the triceps and brachialis wrap as a helix, the shortest path; r = -dL/dq stays exact. The shoulder ellipsoids are not transferred.",
-            "Not included: the shoulder-girdle muscles (trapezius, rhomboids, serratus anterior, levator scapulae, pectoralis minor), the clavicular deltoid and pectoralis (DAS4 clavicle frame pose unknown), finger muscles, back and abdominal muscles. The pronation axis of our forearm is the elbow-to-wrist line, so pronator quadratus and the humeral head of pronator teres get near-zero pronation moment arms.",
+            "Shoulder girdle (DAS4): the clavicle and scapula frames are placed in DAS4's thorax by the model's own joints (data/osim_joint_frames.csv, from das4_v4.osim: SC joint sc1-sc3 at (%.4f, %.4f, %.4f) m in the thorax, rotations SC_y, SC_z, SC_x; AC joint ac1-ac3 at (0.2077, -0.0001, 0.0282) m in the clavicle, rotations AC_y, AC_z, AC_x; GH centre gh1 at (0.002, -0.023, -0.0439) m in the scapula) at the default coordinates, which are our clavicle DOF's zero (SC_z 5 deg, SC_y -33.5 deg). The GH centre is then at (%.4f, %.4f, %.4f) m in DAS4's thorax. Trapezius (scapular and clavicular parts), levator scapulae, rhomboids, serratus anterior and pectoralis minor keep DAS4's geometry from the incisura jugularis (our 'sternum' point, attachment 'girdle'); the clavicular deltoid and pectoralis keep it from the GH centre (our shoulder joint centre, attachment 'shoulder_girdle'), so every line has its DAS4 length at q = 0. DAS4's thorax carries the cervical origins of levator scapulae and the clavicular trapezius, so on our body they are fixed to the thorax and do not span the neck DOF. The scapulohumeral elements keep the fitted humerus-in-scapula pose above, which is %.0f deg from the pose the DAS4 joints give at their defaults with the humerus hanging along the thorax axes: the two placements of the scapula differ." % (*CHAIN_NOTE[0], *CHAIN_NOTE[1], CHAIN_NOTE[2]),
+            "Back and abdomen (gait2392 ercspn, intobl, extobl): torso points are offsets from gait2392's lumbar joint, which lies at (%.4f, %.4f, %.4f) m in its pelvis (data/osim_joint_frames.csv, joint 'back'); they are placed from the hip joint centre through the pelvis and carried by our t12l1 segment (0.69-0.72 of stature on our body, between the T12/L1 and T6/T7 joints), so the lines span our lumbar joints l4l5 and t12l1, which stand for gait2392's single lumbar joint. The thoracic joints t6t7 and t1t2 have no muscle data (gait2392's torso is one rigid body above the lumbar joint) and keep torques without muscles." % BACK_IN_PELVIS,
+            "Not included: the neck (no muscle data: none of the source models in data/ - gait2392, arm26, Rajagopal2016, DAS4 - has neck muscles, so the neck and head DOF keep torques without muscles), the thoracic spine (see above), finger muscles, the rectus abdominis (not in gait2392). The pronation axis of our forearm is the elbow-to-wrist line, so pronator quadratus and the humeral head of pronator teres get near-zero pronation moment arms.",
             "Fibre and tendon lengths are scaled with the segments; Fmax (600 kPa x PCSA) is not scaled with body size.",
+        ],
+        # DOF of our body that no muscle here spans, by name prefix, and why (the muscle crate
+        # reports these with the torques that stay without muscles).
+        "without_muscles": [
+            {"dof_prefixes": ["neck_", "head_"],
+             "reason": "neck: no muscle data (none of gait2392, arm26, Rajagopal2016, DAS4 has neck muscles)"},
+            {"dof_prefixes": ["t6t7_", "t1t2_"],
+             "reason": "thoracic spine: no muscle data (gait2392's torso is rigid above its lumbar joint)"},
+            {"dof_prefixes": ["{s}_thumb_", "{s}_index_", "{s}_middle_", "{s}_ring_", "{s}_little_"],
+             "reason": "fingers: finger muscles not included"},
         ],
         "attachments": ATTACHMENTS,
         "muscles": out,

@@ -157,6 +157,55 @@ struct Asset {
     muscles: Vec<AssetMuscle>,
 }
 
+/// A group of the body's DOF that the shipped muscle sets leave without muscles, and why: the
+/// asset's `without_muscles` (written by `scripts/gen_muscles.py`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WithoutMuscles {
+    /// DOF name prefixes (`{s}` stands for the side prefix `l` or `r`).
+    pub dof_prefixes: Vec<String>,
+    /// Why no muscle carries their torques (the neck's: "neck: no muscle data (...)").
+    pub reason: String,
+}
+
+impl WithoutMuscles {
+    /// Whether DOF `dof` (a body DOF name) belongs to the group.
+    pub fn contains(&self, dof: &str) -> bool {
+        self.dof_prefixes.iter().any(|p| {
+            if p.contains("{s}") {
+                ["l", "r"].iter().any(|s| dof.starts_with(&p.replace("{s}", s)))
+            } else {
+                dof.starts_with(p.as_str())
+            }
+        })
+    }
+}
+
+/// The groups of DOF the shipped muscle sets ([`STANDARD_ASSET`]) leave without muscles.
+pub fn standard_without_muscles() -> &'static [WithoutMuscles] {
+    #[derive(Deserialize)]
+    struct Gaps {
+        #[serde(default)]
+        without_muscles: Vec<WithoutMuscles>,
+    }
+    static GAPS: std::sync::OnceLock<Vec<WithoutMuscles>> = std::sync::OnceLock::new();
+    GAPS.get_or_init(|| {
+        serde_json::from_str::<Gaps>(STANDARD_ASSET)
+            .map(|g| g.without_muscles)
+            .unwrap_or_default()
+    })
+}
+
+/// Why the shipped muscle sets leave DOF `dof` (a body DOF name) without muscles, where the
+/// asset says: `"neck: no muscle data (...)"` for the neck and head DOF, the thoracic spine's
+/// and the fingers' reasons; `None` for any other DOF.
+pub fn standard_without_muscles_reason(dof: &str) -> Option<&'static str> {
+    standard_without_muscles()
+        .iter()
+        .find(|g| g.contains(dof))
+        .map(|g| g.reason.as_str())
+}
+
 #[derive(Debug, Deserialize)]
 struct AssetAttachment {
     frame: String,

@@ -75,10 +75,12 @@ impl PostureActivations {
     }
 
     /// The shipped muscle sets ([`MuscleSet::standard`]) on the body `model`, prepared for
-    /// every DOF they span except the clavicle's: the sets have no shoulder-girdle muscles
-    /// (trapezius, rhomboids, serratus anterior, levator scapulae, pectoralis minor), so the
-    /// clavicle torques are left to the torques without muscles rather than forced onto
-    /// latissimus dorsi and pectoralis major. `keep_dof` narrows the DOF further (by name).
+    /// every DOF they span: the limbs, the clavicle (the shoulder-girdle muscles: trapezius,
+    /// levator scapulae, rhomboids, serratus anterior, pectoralis minor, with latissimus
+    /// dorsi, pectoralis major and the clavicular deltoid) and the lumbar spine (erector
+    /// spinae and the obliques). The DOF they do not span keep torques without muscles
+    /// ([`PostureActivations::dofs_without_muscles`]: the neck has no muscle data).
+    /// `keep_dof` narrows the DOF further (by name).
     pub fn standard_body(
         model: &Model,
         keep_dof: impl Fn(&str) -> bool,
@@ -87,7 +89,7 @@ impl PostureActivations {
         let dofs: Vec<usize> = set
             .all_spanned_dofs(model)
             .into_iter()
-            .filter(|&j| keep_dof(&model.dof_names[j]) && !model.dof_names[j].contains("clavicle"))
+            .filter(|&j| keep_dof(&model.dof_names[j]))
             .collect();
         let set = set.filter(|m| {
             let i = set.index(&m.name).unwrap_or(usize::MAX);
@@ -144,6 +146,23 @@ impl PostureActivations {
     /// physiology its capacity; a muscle's force is its activation times this.
     pub fn capacity_n(&self) -> &[f64] {
         &self.capacity_n
+    }
+
+    /// The body's DOF outside the problem (after the floating base), whose torques no muscle
+    /// carries here, each with the reason the shipped sets give for leaving it without
+    /// muscles ([`crate::geometry::standard_without_muscles_reason`]: `"neck: no muscle
+    /// data (...)"` for the neck and head), or `None` (a DOF the problem leaves out although
+    /// some muscle may span it, or one of a set other than the shipped one).
+    pub fn dofs_without_muscles(&self, model: &Model) -> Vec<(usize, Option<&'static str>)> {
+        (model.floating_base_dofs..model.nv())
+            .filter(|j| !self.dofs().contains(j))
+            .map(|j| {
+                (
+                    j,
+                    crate::geometry::standard_without_muscles_reason(&model.dof_names[j]),
+                )
+            })
+            .collect()
     }
 
     /// The DOF of the problem (model indices).

@@ -376,3 +376,94 @@ fn elbow_moment_arms_follow_the_wrap_cylinder() {
     }
     assert_eq!(checked, 6);
 }
+
+#[test]
+fn the_shoulder_girdle_and_trunk_lines_have_the_textbook_actions() {
+    // Actions from Kendall, McCreary, Provance, Rodgers & Romani, Muscles: Testing and
+    // Function (5th ed., 2005), the shoulder-girdle and trunk chapters, and Gray's Anatomy
+    // (41st ed.): the upper trapezius (the clavicular part, from the occiput and the
+    // ligamentum nuchae to the lateral clavicle) and levator scapulae elevate the shoulder
+    // girdle; serratus anterior and pectoralis minor protract (abduct) the scapula; the
+    // rhomboids and the middle trapezius retract (adduct) it; the clavicular deltoid flexes
+    // the shoulder; erector spinae extends the lumbar spine and bends it to its own side;
+    // the obliques flex the trunk and bend it to their side, the external oblique rotating
+    // it to the opposite side and the internal oblique to the same side.
+    //
+    // Our DOF (crates/skeleton/src/body.rs): clavicle elevation + raises the shoulder,
+    // protraction + brings it forward, shoulder flexion + raises the arm forward, spine
+    // flexion + bends forward, lateral bending + bends to the left, axial rotation + turns
+    // the front to the left; the sides mirror so that + is the same motion on both
+    // clavicles and shoulders.
+    let model = human_p50m();
+    let set = MuscleSet::standard(&model).expect("loads");
+    let q = model.neutral.clone();
+    for side in ["r", "l"] {
+        // +1 where the anatomical "own side" is the left.
+        let own = if side == "l" { 1.0 } else { -1.0 };
+        let sided = |d: &str| format!("{side}_{d}");
+        let cases: Vec<(String, &[&str], f64)> = vec![
+            (
+                sided("clavicle_elevation"),
+                &["trap_clav_1", "trap_clav_2", "lev_scap_1", "lev_scap_2"],
+                1.0,
+            ),
+            (
+                sided("clavicle_protraction"),
+                &[
+                    "serr_ant_4",
+                    "serr_ant_5",
+                    "serr_ant_6",
+                    "pect_min_1",
+                    "pect_min_2",
+                    "pect_min_3",
+                    "pect_min_4",
+                ],
+                1.0,
+            ),
+            (
+                sided("clavicle_protraction"),
+                &[
+                    "rhomboid_1",
+                    "rhomboid_2",
+                    "rhomboid_3",
+                    "rhomboid_4",
+                    "rhomboid_5",
+                    "trap_scap_4",
+                    "trap_scap_5",
+                    "trap_scap_6",
+                ],
+                -1.0,
+            ),
+        ];
+        let mut cases = cases;
+        for level in ["l4l5", "t12l1"] {
+            cases.push((format!("{level}_flexion"), &["ercspn"], -1.0));
+            cases.push((format!("{level}_flexion"), &["intobl", "extobl"], 1.0));
+            cases.push((
+                format!("{level}_lateral_bending"),
+                &["ercspn", "intobl", "extobl"],
+                own,
+            ));
+            cases.push((format!("{level}_axial_rotation"), &["extobl"], -own));
+            cases.push((format!("{level}_axial_rotation"), &["intobl"], own));
+        }
+        for (dof, muscles, sign) in &cases {
+            for m in *muscles {
+                let r = arm_of(&model, &set, &q, &format!("{side}_{m}"), dof);
+                assert!(
+                    r * sign > 1e-3,
+                    "{side}_{m} about {dof}: {r} (expected sign {sign})"
+                );
+            }
+        }
+        // The clavicular deltoid, checked with the arm 20 deg forward: our lines are straight
+        // (no humeral-head wrap), so with the arm hanging its most lateral element passes
+        // within 2 mm of the shoulder's flexion axis.
+        let mut q20 = q.clone();
+        q20[model.dof_index(&sided("shoulder_flexion")).expect("dof")] = 20f64.to_radians();
+        for m in ["delt_clav_1", "delt_clav_2", "delt_clav_3", "delt_clav_4"] {
+            let r = arm_of(&model, &set, &q20, &format!("{side}_{m}"), &sided("shoulder_flexion"));
+            assert!(r > 5e-3, "{side}_{m} about shoulder flexion at 20 deg: {r}");
+        }
+    }
+}
