@@ -46,15 +46,18 @@ left side. Frame conventions of the sources:
   keep DAS4's geometry from the incisura jugularis (our 'sternum' point); the clavicular
   deltoid and pectoralis keep it from the glenohumeral centre (our shoulder joint centre),
   like the scapulohumeral elements: each line keeps its DAS4 length and direction at q = 0.
-  Their girdle points move with our clavicle DOF.
+  Their girdle points move with our clavicle DOF. The lines are straight (DAS4's humeral-head
+  and thorax wrap surfaces are not transferred), so with the arm hanging the clavicular
+  deltoid passes close to the shoulder's flexion axis (moment arms -2 to 7 mm).
 * Back and abdomen (gait2392 ercspn, intobl, extobl): gait2392's torso frame has its origin
   at the lumbar joint ('back', in the pelvis at BACK_IN_PELVIS) and the pelvis's axes at zero
   lumbar angles, so a torso point is BACK_IN_PELVIS + p in the pelvis and is placed from the
-  hip joint centre like the pelvis points. It is carried by our t12l1 segment: the torso
-  points lie 0.26-0.31 m above the hip (source size), at 0.69-0.72 of stature on our body,
-  between our T12/L1 (0.655) and T6/T7 (0.730) joints, so the lines span our two lumbar joints
-  (l4l5, t12l1), which together stand for gait2392's one lumbar joint, and not the thoracic
-  ones, which they do not reach.
+  hip joint centre like the pelvis points. The torso points lie 0.26-0.31 m above the hip
+  (source size), at 0.69-0.72 of stature on our body, above our T12/L1 joint (0.655); they
+  are carried by our l4l5 segment, so the lines span our L4/L5 joint only, which stands for
+  gait2392's one lumbar joint (gait2392's torso is rigid above it). Spanning T12/L1 as well
+  would leave six equations (flexion, lateral bending, rotation at two joints) for the six
+  lines, generally without a solution in [0, 1].
 """
 import csv
 import json
@@ -222,9 +225,9 @@ ATTACHMENTS = {
     "girdle": dict(frame="segment:{s}_clavicle", landmark="sternum", scale=["{s}_shoulder", "{s}_elbow"],
                    source_length_m=norm(ELBOW_IN_HUMERUS),
                    note="DAS4 clavicle_r and scapula_r points of the thorax-to-girdle muscles, placed in DAS4's thorax by its SC and AC joints at their default coordinates and from our 'sternum' point like the thorax points; they move with our clavicle DOF. Scale: upper arm"),
-    "torso": dict(frame="segment:t12l1_segment", landmark="{s}_hip", scale=["l_hip", "r_hip"],
+    "torso": dict(frame="segment:l4l5_segment", landmark="{s}_hip", scale=["l_hip", "r_hip"],
                   source_length_m=2 * HIP_IN_PELVIS[2],
-                  note="gait2392 torso (origin at its lumbar joint, placed from the hip joint centre through the pelvis); carried by our t12l1 segment, so the lines span the l4l5 and t12l1 joints; scale: hip joint spacing"),
+                  note="gait2392 torso (origin at its lumbar joint, placed from the hip joint centre through the pelvis); carried by our l4l5 segment, so the lines span the l4l5 joint, gait2392's one lumbar joint; scale: hip joint spacing"),
     "upper_arm": dict(frame="segment:{s}_upper_arm", landmark="{s}_shoulder",
                       scale=["{s}_shoulder", "{s}_elbow"], source_length_m=norm(ELBOW_IN_HUMERUS),
                       note="arm26 r_humerus, DAS4 humerus_r"),
@@ -578,7 +581,7 @@ def main():
             "DAS4 thorax points are placed from our 'sternum' point (DAS4's thorax origin is the incisura jugularis) and scaled by the upper-arm length ratio (the tables give no thorax size).",
             "Conditional path points are kept when active at the source's zero coordinates and moving points are fixed at their value there. Paths are piecewise straight through fixed points, except over a wrap surface: arm26's elbow cylinder TRI (from opensim-core's arm26.osim, data/opensim), over which the triceps and brachialis wrap as a helix, the shortest path; r = -dL/dq stays exact. The shoulder ellipsoids are not transferred.",
             "Shoulder girdle (DAS4): the clavicle and scapula frames are placed in DAS4's thorax by the model's own joints (data/osim_joint_frames.csv, from das4_v4.osim: SC joint sc1-sc3 at (%.4f, %.4f, %.4f) m in the thorax, rotations SC_y, SC_z, SC_x; AC joint ac1-ac3 at (0.2077, -0.0001, 0.0282) m in the clavicle, rotations AC_y, AC_z, AC_x; GH centre gh1 at (0.002, -0.023, -0.0439) m in the scapula) at the default coordinates, which are our clavicle DOF's zero (SC_z 5 deg, SC_y -33.5 deg). The GH centre is then at (%.4f, %.4f, %.4f) m in DAS4's thorax. Trapezius (scapular and clavicular parts), levator scapulae, rhomboids, serratus anterior and pectoralis minor keep DAS4's geometry from the incisura jugularis (our 'sternum' point, attachment 'girdle'); the clavicular deltoid and pectoralis keep it from the GH centre (our shoulder joint centre, attachment 'shoulder_girdle'), so every line has its DAS4 length at q = 0. DAS4's thorax carries the cervical origins of levator scapulae and the clavicular trapezius, so on our body they are fixed to the thorax and do not span the neck DOF. The scapulohumeral elements keep the fitted humerus-in-scapula pose above, which is %.0f deg from the pose the DAS4 joints give at their defaults with the humerus hanging along the thorax axes: the two placements of the scapula differ." % (*CHAIN_NOTE[0], *CHAIN_NOTE[1], CHAIN_NOTE[2]),
-            "Back and abdomen (gait2392 ercspn, intobl, extobl): torso points are offsets from gait2392's lumbar joint, which lies at (%.4f, %.4f, %.4f) m in its pelvis (data/osim_joint_frames.csv, joint 'back'); they are placed from the hip joint centre through the pelvis and carried by our t12l1 segment (0.69-0.72 of stature on our body, between the T12/L1 and T6/T7 joints), so the lines span our lumbar joints l4l5 and t12l1, which stand for gait2392's single lumbar joint. The thoracic joints t6t7 and t1t2 have no muscle data (gait2392's torso is one rigid body above the lumbar joint) and keep torques without muscles." % BACK_IN_PELVIS,
+            "Back and abdomen (gait2392 ercspn, intobl, extobl): torso points are offsets from gait2392's lumbar joint, which lies at (%.4f, %.4f, %.4f) m in its pelvis (data/osim_joint_frames.csv, joint 'back'); they are placed from the hip joint centre through the pelvis (0.69-0.72 of stature on our body, above the T12/L1 joint) and carried by our l4l5 segment, so the lines span our L4/L5 joint, which stands for gait2392's single lumbar joint (its torso is rigid above it). Spanning T12/L1 as well would give six equations (flexion, lateral bending, rotation at two joints) for six lines, generally without a solution in [0, 1]; T12/L1 keeps torques without muscles. The thoracic joints t6t7 and t1t2 have no muscle data (gait2392's torso is one rigid body above the lumbar joint) and keep torques without muscles." % BACK_IN_PELVIS,
             "Not included: the neck (no muscle data: none of the source models in data/ - gait2392, arm26, Rajagopal2016, DAS4 - has neck muscles, so the neck and head DOF keep torques without muscles), the thoracic spine (see above), finger muscles, the rectus abdominis (not in gait2392). The pronation axis of our forearm is the elbow-to-wrist line, so pronator quadratus and the humeral head of pronator teres get near-zero pronation moment arms.",
             "Fibre and tendon lengths are scaled with the segments; Fmax (600 kPa x PCSA) is not scaled with body size.",
         ],
@@ -587,6 +590,8 @@ def main():
         "without_muscles": [
             {"dof_prefixes": ["neck_", "head_"],
              "reason": "neck: no muscle data (none of gait2392, arm26, Rajagopal2016, DAS4 has neck muscles)"},
+            {"dof_prefixes": ["t12l1_"],
+             "reason": "T12/L1: no muscle data (gait2392 has one lumbar joint; its erector spinae and obliques span our L4/L5)"},
             {"dof_prefixes": ["t6t7_", "t1t2_"],
              "reason": "thoracic spine: no muscle data (gait2392's torso is rigid above its lumbar joint)"},
             {"dof_prefixes": ["{s}_thumb_", "{s}_index_", "{s}_middle_", "{s}_ring_", "{s}_little_"],

@@ -173,7 +173,9 @@ impl WithoutMuscles {
     pub fn contains(&self, dof: &str) -> bool {
         self.dof_prefixes.iter().any(|p| {
             if p.contains("{s}") {
-                ["l", "r"].iter().any(|s| dof.starts_with(&p.replace("{s}", s)))
+                ["l", "r"]
+                    .iter()
+                    .any(|s| dof.starts_with(&p.replace("{s}", s)))
             } else {
                 dof.starts_with(p.as_str())
             }

@@ -79,7 +79,10 @@ impl PostureActivations {
     /// levator scapulae, rhomboids, serratus anterior, pectoralis minor, with latissimus
     /// dorsi, pectoralis major and the clavicular deltoid) and the lumbar spine (erector
     /// spinae and the obliques). The DOF they do not span keep torques without muscles
-    /// ([`PostureActivations::dofs_without_muscles`]: the neck has no muscle data).
+    /// ([`PostureActivations::dofs_without_muscles`]: the neck has no muscle data), and so do
+    /// those the asset leaves without muscles although some line spans them
+    /// ([`crate::geometry::standard_without_muscles`]: T12/L1, whose torques the three trunk
+    /// lines a side, gait2392's one lumbar joint, cannot balance together with L4/L5's).
     /// `keep_dof` narrows the DOF further (by name).
     pub fn standard_body(
         model: &Model,
@@ -89,7 +92,10 @@ impl PostureActivations {
         let dofs: Vec<usize> = set
             .all_spanned_dofs(model)
             .into_iter()
-            .filter(|&j| keep_dof(&model.dof_names[j]))
+            .filter(|&j| {
+                let name = &model.dof_names[j];
+                keep_dof(name) && crate::geometry::standard_without_muscles_reason(name).is_none()
+            })
             .collect();
         let set = set.filter(|m| {
             let i = set.index(&m.name).unwrap_or(usize::MAX);

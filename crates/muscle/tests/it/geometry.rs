@@ -436,7 +436,7 @@ fn the_shoulder_girdle_and_trunk_lines_have_the_textbook_actions() {
             ),
         ];
         let mut cases = cases;
-        for level in ["l4l5", "t12l1"] {
+        for level in ["l4l5"] {
             cases.push((format!("{level}_flexion"), &["ercspn"], -1.0));
             cases.push((format!("{level}_flexion"), &["intobl", "extobl"], 1.0));
             cases.push((
@@ -462,7 +462,13 @@ fn the_shoulder_girdle_and_trunk_lines_have_the_textbook_actions() {
         let mut q20 = q.clone();
         q20[model.dof_index(&sided("shoulder_flexion")).expect("dof")] = 20f64.to_radians();
         for m in ["delt_clav_1", "delt_clav_2", "delt_clav_3", "delt_clav_4"] {
-            let r = arm_of(&model, &set, &q20, &format!("{side}_{m}"), &sided("shoulder_flexion"));
+            let r = arm_of(
+                &model,
+                &set,
+                &q20,
+                &format!("{side}_{m}"),
+                &sided("shoulder_flexion"),
+            );
             assert!(r > 5e-3, "{side}_{m} about shoulder flexion at 20 deg: {r}");
         }
     }

@@ -148,14 +148,14 @@ fn a_weight_in_the_hand_activates_the_elbow_flexors() {
 fn a_symmetric_posture_gives_the_same_activations_on_both_sides() {
     let model = human_p50m();
     let set = MuscleSet::standard(&model).expect("loads");
-    // Both sides' DOF from the shoulder to the wrist and from the hip to the toes (the
-    // clavicle DOF, which only latissimus dorsi and pectoralis major cross, are left out).
+    // Both sides' DOF from the clavicle to the wrist and from the hip to the toes (the
+    // sided DOF; the spine's are not, and their trunk lines are checked elsewhere).
     let dofs: Vec<usize> = set
         .all_spanned_dofs(&model)
         .into_iter()
-        .filter(|&j| !model.dof_names[j].contains("clavicle"))
+        .filter(|&j| model.dof_names[j].starts_with("l_") || model.dof_names[j].starts_with("r_"))
         .collect();
-    assert_eq!(dofs.len(), 2 * (7 + 3 + 1 + 2 + 1));
+    assert_eq!(dofs.len(), 2 * (2 + 7 + 3 + 1 + 2 + 1));
     let mut pa = PostureActivations::new(&model, set, &dofs).expect("prepared");
     let mut q = model.zero_posture();
     for side in ["l", "r"] {
@@ -410,5 +410,130 @@ fn physiology_scales_each_muscle_by_its_capacity() {
     pa.solve(&model, &q, &tau).expect("solves");
     for (i, m) in pa.set.muscles.iter().enumerate() {
         assert_eq!(pa.capacity_n()[i], m.fmax_n);
+    }
+}
+
+/// The groups the shoulder-girdle and trunk lines belong to (DAS4 girdle elements, the
+/// clavicular deltoid and pectoralis, gait2392's erector spinae and obliques).
+const GIRDLE_AND_TRUNK: [&str; 11] = [
+    "trapezius_scapular",
+    "trapezius_clavicular",
+    "levator_scapulae",
+    "rhomboids",
+    "serratus_anterior",
+    "pectoralis_minor",
+    "deltoid_clavicular",
+    "pectoralis_major_clavicular",
+    "ercspn",
+    "intobl",
+    "extobl",
+];
+
+#[test]
+fn the_girdle_and_trunk_muscles_carry_the_clavicle_and_lumbar_torques() {
+    // Arms 60 deg forward, elbows at 30 deg, trunk bent 10 deg forward at each lumbar joint,
+    // 3 kg in each hand: the clavicle must be held up and forward-pulled against the arm's
+    // weight and the lumbar spine extended against the trunk's and the loads'.
+    let model = human_p50m();
+    let mut q = model.neutral.clone();
+    for side in ["l", "r"] {
+        set_q(
+            &model,
+            &mut q,
+            side,
+            &[("shoulder_flexion", 60.0), ("elbow_flexion", 30.0)],
+        );
+    }
+    for level in ["l4l5", "t12l1"] {
+        q[model.dof_index(&format!("{level}_flexion")).expect("dof")] = 10f64.to_radians();
+    }
+    let tau = torques(&model, &q, 3.0);
+    let mut with = PostureActivations::standard_body(&model, |_| true).expect("prepared");
+    let dofs = with.dofs().to_vec();
+    let name = |j: usize| model.dof_names[j].as_str();
+    let carried = |n: &str| n.contains("clavicle") || n.starts_with("l4l5");
+    for n in [
+        "r_clavicle_elevation",
+        "l_clavicle_protraction",
+        "l4l5_flexion",
+        "l4l5_axial_rotation",
+    ] {
+        assert!(
+            dofs.contains(&model.dof_index(n).expect("dof")),
+            "{n} in the problem"
+        );
+    }
+    // The same problem without the new lines: latissimus dorsi and pectoralis major are the
+    // only other muscles that cross the clavicle, and none crosses the spine.
+    let full = MuscleSet::standard(&model).expect("loads");
+    let without_set = full.filter(|m| !GIRDLE_AND_TRUNK.contains(&m.group.as_str()));
+    assert!(without_set.len() + 2 * 45 == full.len(), "{}", full.len());
+    let mut without = PostureActivations::new(&model, without_set, &dofs).expect("prepared");
+    let st_with = with.solve(&model, &q, &tau).expect("solves");
+    let st_without = without.solve(&model, &q, &tau).expect("solves");
+    assert_eq!(st_without, ActivationStatus::OverCapacity);
+    let mut before_total = 0.0;
+    for (k, &j) in dofs.iter().enumerate() {
+        let (before, after) = (without.solver.residuals_nm[k], with.solver.residuals_nm[k]);
+        if carried(name(j)) {
+            eprintln!(
+                "{:28} torque {:8.2} N m, residual without the new lines {before:8.2}, with {after:8.4}",
+                name(j),
+                tau[j]
+            );
+            before_total += before.abs();
+            assert!(after.abs() < 1e-3, "{}: residual {after}", name(j));
+        }
+    }
+    // The lumbar torque is large and had no muscle at all before.
+    for n in ["l4l5_flexion"] {
+        let j = model.dof_index(n).expect("dof");
+        let k = dofs.iter().position(|&d| d == j).expect("row");
+        assert!(tau[j] < -20.0, "{n}: {} N m", tau[j]);
+        assert!((without.solver.residuals_nm[k] - tau[j]).abs() < 1e-6);
+        // Extended by the erector spinae.
+        let a = |m: &str| with.solver.activations[with.set.index(m).expect("muscle")];
+        assert!(a("r_ercspn") > 0.01 && a("l_ercspn") > 0.01);
+    }
+    assert!(before_total > 50.0, "{before_total}");
+    assert_eq!(
+        st_with,
+        ActivationStatus::Solved,
+        "{:?}",
+        with.solver.residuals_nm
+    );
+    check_kkt(&with);
+    // Every force within [0, capacity].
+    for (i, m) in with.set.muscles.iter().enumerate() {
+        let f = with.solver.activations[i] * with.capacity_n()[i];
+        assert!(
+            (0.0..=with.capacity_n()[i]).contains(&f),
+            "{}: {f} N of {}",
+            m.name,
+            with.capacity_n()[i]
+        );
+    }
+    // The neck stays without muscles, and says why.
+    let gaps = with.dofs_without_muscles(&model);
+    for n in ["neck_flexion", "head_flexion"] {
+        let j = model.dof_index(n).expect("dof");
+        let (_, reason) = gaps.iter().find(|(d, _)| *d == j).expect("neck listed");
+        assert!(
+            reason.is_some_and(|r| r.contains("no muscle data")),
+            "{n}: {reason:?}"
+        );
+        eprintln!(
+            "{n:28} torque {:8.2} N m, without muscles: {reason:?}",
+            tau[j]
+        );
+    }
+    for n in ["t12l1_flexion", "t6t7_flexion", "t1t2_flexion"] {
+        let j = model.dof_index(n).expect("dof");
+        let (_, reason) = gaps.iter().find(|(d, _)| *d == j).expect("listed");
+        assert!(reason.is_some(), "{n}");
+        eprintln!(
+            "{n:28} torque {:8.2} N m, without muscles: {reason:?}",
+            tau[j]
+        );
     }
 }
