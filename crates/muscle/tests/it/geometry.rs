@@ -435,18 +435,17 @@ fn the_shoulder_girdle_and_trunk_lines_have_the_textbook_actions() {
                 -1.0,
             ),
         ];
+        // The trunk lines span L4/L5 (gait2392's one lumbar joint).
         let mut cases = cases;
-        for level in ["l4l5"] {
-            cases.push((format!("{level}_flexion"), &["ercspn"], -1.0));
-            cases.push((format!("{level}_flexion"), &["intobl", "extobl"], 1.0));
-            cases.push((
-                format!("{level}_lateral_bending"),
-                &["ercspn", "intobl", "extobl"],
-                own,
-            ));
-            cases.push((format!("{level}_axial_rotation"), &["extobl"], -own));
-            cases.push((format!("{level}_axial_rotation"), &["intobl"], own));
-        }
+        cases.push(("l4l5_flexion".into(), &["ercspn"], -1.0));
+        cases.push(("l4l5_flexion".into(), &["intobl", "extobl"], 1.0));
+        cases.push((
+            "l4l5_lateral_bending".into(),
+            &["ercspn", "intobl", "extobl"],
+            own,
+        ));
+        cases.push(("l4l5_axial_rotation".into(), &["extobl"], -own));
+        cases.push(("l4l5_axial_rotation".into(), &["intobl"], own));
         for (dof, muscles, sign) in &cases {
             for m in *muscles {
                 let r = arm_of(&model, &set, &q, &format!("{side}_{m}"), dof);

@@ -486,15 +486,13 @@ fn the_girdle_and_trunk_muscles_carry_the_clavicle_and_lumbar_torques() {
         }
     }
     // The lumbar torque is large and had no muscle at all before.
-    for n in ["l4l5_flexion"] {
-        let j = model.dof_index(n).expect("dof");
-        let k = dofs.iter().position(|&d| d == j).expect("row");
-        assert!(tau[j] < -20.0, "{n}: {} N m", tau[j]);
-        assert!((without.solver.residuals_nm[k] - tau[j]).abs() < 1e-6);
-        // Extended by the erector spinae.
-        let a = |m: &str| with.solver.activations[with.set.index(m).expect("muscle")];
-        assert!(a("r_ercspn") > 0.01 && a("l_ercspn") > 0.01);
-    }
+    let j = model.dof_index("l4l5_flexion").expect("dof");
+    let k = dofs.iter().position(|&d| d == j).expect("row");
+    assert!(tau[j] < -20.0, "l4l5_flexion: {} N m", tau[j]);
+    assert!((without.solver.residuals_nm[k] - tau[j]).abs() < 1e-6);
+    // Extended by the erector spinae.
+    let a = |m: &str| with.solver.activations[with.set.index(m).expect("muscle")];
+    assert!(a("r_ercspn") > 0.01 && a("l_ercspn") > 0.01);
     assert!(before_total > 50.0, "{before_total}");
     assert_eq!(
         st_with,
