@@ -62,8 +62,10 @@ pub struct SceneMuscleOutput {
     pub axes: Vec<AxisOutput>,
     /// Every muscle (line element).
     pub muscles: Vec<MuscleOutput>,
-    /// Static torques of DOF that no muscle of the set spans (spine, neck, fingers; N m,
-    /// largest first, those above 0.01 N m), for information.
+    /// Static torques of DOF that no muscle of the set spans (T12/L1 and the thoracic spine,
+    /// the neck, which has no muscle data, the fingers; N m, largest first, those above
+    /// 0.01 N m), for information; `muscle::geometry::standard_without_muscles_reason` gives
+    /// each one's reason.
     pub torques_without_muscles_nm: Vec<(String, f64)>,
 }
 
@@ -125,8 +127,8 @@ fn paper_run(json: bool) -> Result<()> {
     Ok(())
 }
 
-/// The shipped muscles on `model` ([`PostureActivations::standard_body`]: every DOF they span
-/// except the clavicle's), narrowed by `keep_dof`.
+/// The shipped muscles on `model` ([`PostureActivations::standard_body`]: every DOF they span,
+/// the clavicle and L4/L5 included), narrowed by `keep_dof`.
 fn prepare(model: &Model, keep_dof: impl Fn(&str) -> bool) -> Result<PostureActivations> {
     let pa = PostureActivations::standard_body(model, keep_dof)
         .context("attaching the muscle sets (assets/muscles/muscles.json) to the model")?;
