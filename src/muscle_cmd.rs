@@ -67,6 +67,9 @@ pub struct SceneMuscleOutput {
     /// 0.01 N m), for information; `muscle::geometry::standard_without_muscles_reason` gives
     /// each one's reason.
     pub torques_without_muscles_nm: Vec<(String, f64)>,
+    /// Why each DOF of `torques_without_muscles_nm` has no muscles (e.g. the neck: "no muscle
+    /// data"), from the muscle set.
+    pub without_muscles_reasons: BTreeMap<String, String>,
 }
 
 /// Runs `mannequin muscle`.
@@ -186,6 +189,14 @@ pub fn scene_activations(path: &Path, physiology: bool) -> Result<SceneMuscleOut
         .map(|j| (model.dof_names[j].clone(), tau[j]))
         .collect();
     without.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    let without_muscles_reasons = without
+        .iter()
+        .map(|(dof, _)| {
+            let reason = muscle::geometry::standard_without_muscles_reason(dof)
+                .unwrap_or("no muscle line of the set crosses it");
+            (dof.clone(), reason.to_string())
+        })
+        .collect();
     Ok(SceneMuscleOutput {
         posture_status: report.status,
         status,
@@ -198,6 +209,7 @@ pub fn scene_activations(path: &Path, physiology: bool) -> Result<SceneMuscleOut
         axes,
         muscles,
         torques_without_muscles_nm: without,
+        without_muscles_reasons,
     })
 }
 
@@ -225,6 +237,19 @@ fn scene_run(path: &Path, json: bool, physiology: bool) -> Result<()> {
                 a.required_nm,
                 a.produced_nm,
                 a.residual_nm
+            );
+        }
+    }
+    if !out.torques_without_muscles_nm.is_empty() {
+        outln!("torques without muscles (carried by no line of the set):");
+        for (dof, tau) in &out.torques_without_muscles_nm {
+            outln!(
+                "  {:30} {:9.2} N m  ({})",
+                dof,
+                tau,
+                out.without_muscles_reasons
+                    .get(dof)
+                    .map_or("", String::as_str)
             );
         }
     }

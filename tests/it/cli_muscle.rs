@@ -124,8 +124,21 @@ fn motion_activations_per_frame_to_csv() {
     assert_eq!(&header[..2], &["time_s", "status"]);
     let n_res = header.iter().filter(|h| h.starts_with("residual_")).count();
     let n_mus = header.len() - 2 - n_res;
-    assert!(n_mus >= 40 && n_res == 7, "{n_mus} muscles, {n_res} joints");
-    assert!(header.contains(&"r_BRA") && header.contains(&"residual_r_elbow_flexion"));
+    // The joints the set's lines cross in the 21-DOF upper body: the right arm's 7, the right
+    // clavicle's 2 (the girdle lines) and L4/L5's 3 (erector spinae and the obliques).
+    assert!(
+        n_mus >= 40 && n_res == 12,
+        "{n_mus} muscles, {n_res} joints"
+    );
+    for h in [
+        "r_BRA",
+        "residual_r_elbow_flexion",
+        "r_trap_scap_1",
+        "residual_r_clavicle_elevation",
+        "residual_l4l5_flexion",
+    ] {
+        assert!(header.contains(&h), "{h} in {header:?}");
+    }
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
         .collect();
