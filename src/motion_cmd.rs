@@ -62,7 +62,25 @@ pub struct MotionOutput {
     /// The torque limits by DOF name, each with its source (population strength, the scene,
     /// or nominal where no population data exist).
     pub torque_limits: BTreeMap<String, TorqueLimitOutput>,
+    /// The heat-rate coefficient `h_m` of the metabolic objective (W per N m) and where it
+    /// comes from (absent for the torque-squared objective).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heat_rate: Option<HeatRateOutput>,
 }
+
+/// The metabolic objective's heat-rate coefficient and its source.
+#[derive(Debug, Serialize)]
+pub struct HeatRateOutput {
+    /// `h_m` of every joint (W per N m).
+    pub w_per_nm: f64,
+    /// Where the value comes from.
+    pub source: &'static str,
+}
+
+/// What the motion report says of `h_m`: no published value is used.
+pub const HEAT_RATE_SOURCE: &str = "no published value: the founding paper gives none and no \
+published per-joint heat coefficient of a joint-torque metabolic model is used; the value is \
+the scene's (default 0.5, our choice)";
 
 /// One DOF's torque limits and where they come from.
 #[derive(Debug, Serialize)]
@@ -115,6 +133,13 @@ pub fn solve(
     let sol = solve_motion(problem, compiled.options, progress).context("evaluating the motion")?;
     let collision_pairs = problem.collision_pairs().len();
     let spec = problem.spec();
+    let heat_rate = match spec.objective {
+        optim::motion::MotionObjective::MetabolicEnergy(p) => Some(HeatRateOutput {
+            w_per_nm: p.heat_rate,
+            source: HEAT_RATE_SOURCE,
+        }),
+        optim::motion::MotionObjective::TorqueSquared => None,
+    };
     let torque_limits = spec
         .model
         .dof_names
@@ -171,6 +196,7 @@ pub fn solve(
         initial_posture: by_name(names, tr.row(&tr.q, 0)),
         final_posture: by_name(names, tr.row(&tr.q, last)),
         torque_limits,
+        heat_rate,
     };
     Ok((out, sol))
 }
@@ -354,6 +380,9 @@ pub fn run(
         report.energy.basal_j,
         report.energy.objective_j
     );
+    if let Some(h) = &report.heat_rate {
+        outln!("heat rate h_m:   {} W per N m ({})", h.w_per_nm, h.source);
+    }
     outln!("max violation:   {:.3e}", report.max_violation);
     if let Some(c) = report.min_clearance_m {
         outln!(

@@ -46,6 +46,34 @@ fn motion_writes_report_csv_and_plot() {
     let e = v["energy_j"].as_f64().expect("energy");
     assert!(e > v["energy"]["basal_j"].as_f64().expect("basal"));
     assert_eq!(v["grid_points"], 51);
+    // Each torque limit says where it comes from: the elbow's from population strength, the
+    // spine's nominal; the heat coefficient says it has no published value.
+    let limits = &v["torque_limits"];
+    assert!(
+        limits["r_elbow_flexion"]["source"]
+            .as_str()
+            .expect("source")
+            .starts_with("Lategan & Kruger 2003")
+    );
+    assert!(
+        limits["l4l5_flexion"]["source"]
+            .as_str()
+            .expect("source")
+            .starts_with("nominal")
+    );
+    assert!(
+        limits["r_elbow_flexion"]["upper_nm"]
+            .as_f64()
+            .expect("upper")
+            > 0.0
+    );
+    assert_eq!(v["heat_rate"]["w_per_nm"], 0.5);
+    assert!(
+        v["heat_rate"]["source"]
+            .as_str()
+            .expect("source")
+            .starts_with("no published value")
+    );
     // CSV: a header with time and the 21 joints, one row per grid point.
     let text = std::fs::read_to_string(&csv).expect("csv");
     let mut lines = text.lines();
