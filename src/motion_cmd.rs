@@ -80,7 +80,7 @@ pub struct HeatRateOutput {
 /// What the motion report says of `h_m`: no published value is used.
 pub const HEAT_RATE_SOURCE: &str = "no published value: the founding paper gives none and no \
 published per-joint heat coefficient of a joint-torque metabolic model is used; the value is \
-the scene's (default 0.5, our choice)";
+the scene's (default 0: the heat term off)";
 
 /// One DOF's torque limits and where they come from.
 #[derive(Debug, Serialize)]

@@ -67,7 +67,7 @@ fn motion_writes_report_csv_and_plot() {
             .expect("upper")
             > 0.0
     );
-    assert_eq!(v["heat_rate"]["w_per_nm"], 0.5);
+    assert_eq!(v["heat_rate"]["w_per_nm"], 0.0);
     assert!(
         v["heat_rate"]["source"]
             .as_str()

@@ -29,8 +29,9 @@
 //!   mechanical power is taken as `|tau_i qd_i|`; both absolute values are smoothed as
 //!   `|x|_e = sqrt(x^2 + e^2) - e` (`e` = [`MetabolicParams::power_smoothing_w`] and
 //!   [`MetabolicParams::torque_smoothing_nm`]) so that the objective is differentiable. The
-//!   paper gives no value of the heat-rate coefficients `h_mi`: we take one coefficient for
-//!   every joint, [`MetabolicParams::heat_rate`] (default 0.5 W per N m, our choice). The
+//!   paper gives no value of the heat-rate coefficients `h_mi`: one coefficient for every
+//!   joint, [`MetabolicParams::heat_rate`], default 0 (no published value; see there why it
+//!   matters). The
 //!   integral is the composite Simpson rule on the grid (trapezoid rule when the number of
 //!   intervals is odd). [`MotionObjective::TorqueSquared`] (`int sum_i tau_i^2 dt`) is the
 //!   alternative dynamic-effort objective (used by the analytic test).
@@ -145,10 +146,12 @@ fn smooth_abs(x: f64, e: f64) -> (f64, f64) {
 #[serde(default, deny_unknown_fields)]
 pub struct MetabolicParams {
     /// Heat-rate coefficient `h_m` of every joint (W per N m of torque magnitude). The paper
-    /// gives no value; default 0.5 is our choice, not a fitted constant: with it the heat term
-    /// of the 9 kg example averages about 80 W, about twice the mechanical power, so holding
-    /// torque costs energy even where no work is done (without it, the optimum of a slow task
-    /// would be indifferent to how long a load is held out).
+    /// gives no value, and no published per-joint value of a joint-torque heat rate is used
+    /// here: default 0, the heat term off (a scene sets it). It matters: with one coefficient
+    /// of 0.1 W per N m or more for every joint, the optimum of the paper's 9 kg lift is a
+    /// pendulum wind-up that swings the loaded hand behind the back (the heat term pays for
+    /// holding torque, and the swing keeps the torques low until a fast final raise); without
+    /// it the hand passes in front of the trunk, as the paper's subjects moved.
     pub heat_rate: f64,
     /// Smoothing `e` of `|tau_i qd_i|` (W). Default 1.
     pub power_smoothing_w: f64,
@@ -161,7 +164,7 @@ pub struct MetabolicParams {
 impl Default for MetabolicParams {
     fn default() -> Self {
         Self {
-            heat_rate: 0.5,
+            heat_rate: 0.0,
             power_smoothing_w: 1.0,
             torque_smoothing_nm: 1.0,
             basal_rate_w: None,

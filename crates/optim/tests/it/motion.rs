@@ -493,18 +493,26 @@ fn scene_errors_are_reported() {
 }
 
 /// A scene with the paper's lift and self-collision off: the unconstrained motion.
-fn lift_without_collision() -> &'static (MotionProblem, MotionSolution) {
-    static CELL: OnceLock<(MotionProblem, MotionSolution)> = OnceLock::new();
-    CELL.get_or_init(|| {
-        let text = LIFT.replace("\"model\"", "\"self_collision\": false, \"model\"");
-        let mut p = MotionScene::from_json(&text)
-            .expect("parses")
-            .compile()
-            .expect("compiles")
-            .problem;
-        let sol = solve_motion(&mut p, default_sqp_options(), &mut |_| {}).expect("solves");
-        (p, sol)
-    })
+/// The lift with a heat coefficient of 0.5 W per N m for every joint, with and without
+/// self-collision: the optimum swings the loaded arm behind the back, past the pelvis.
+fn lift_with_heat(self_collision: bool) -> (MotionProblem, MotionSolution) {
+    let text = LIFT.replace(
+        "\"kind\": \"metabolic_energy\"",
+        "\"kind\": \"metabolic_energy\", \"heat_rate\": 0.5",
+    );
+    assert!(text.contains("heat_rate"));
+    let text = if self_collision {
+        text
+    } else {
+        text.replace("\"model\"", "\"self_collision\": false, \"model\"")
+    };
+    let mut p = MotionScene::from_json(&text)
+        .expect("parses")
+        .compile()
+        .expect("compiles")
+        .problem;
+    let sol = solve_motion(&mut p, default_sqp_options(), &mut |_| {}).expect("solves");
+    (p, sol)
 }
 
 /// Smallest clearance `|c_a - c_b| - r_a - r_b` over the candidate pairs of `p` along the
@@ -551,14 +559,65 @@ fn lift_keeps_the_arm_out_of_the_body() {
     let grid = sol.trajectory.min_clearance_m.expect("pairs");
     assert!(grid >= 0.005 - 1e-4, "grid clearance {grid}");
     assert!(sol.trajectory.min_clearance_fine_m.expect("pairs") >= 0.0);
-    // The same task without self-collision passes the right forearm through the pelvis: the
-    // constraint matters here.
-    let (_, free) = lift_without_collision();
+    // With a heat coefficient of 0.5 W per N m the arm swings behind the back; without
+    // self-collision that swing passes the right forearm through the pelvis: the constraint
+    // matters there, and keeping the arm out costs energy.
+    let (hp, heated) = lift_with_heat(true);
+    let (_, free) = lift_with_heat(false);
     assert_eq!(free.report.status, SqpStatus::Converged);
-    let through = clearance_along(p, &free.trajectory.control_points, 500);
+    let kept = clearance_along(&hp, &heated.trajectory.control_points, 500);
+    assert!(kept.0 >= 0.0, "clearance {} m at t = {} s", kept.0, kept.1);
+    let through = clearance_along(&hp, &free.trajectory.control_points, 500);
     assert!(through.0 < -0.02, "free motion clearance {} m", through.0);
-    // Keeping the arm out costs energy.
-    assert!(sol.trajectory.energy.total_j > free.trajectory.energy.total_j);
+    assert!(heated.trajectory.energy.total_j > free.trajectory.energy.total_j);
+}
+
+/// The right palm's world position at every grid time of a lift solution.
+fn palm_path(p: &MotionProblem, sol: &MotionSolution) -> Vec<DVec3> {
+    let model = &p.spec().model;
+    let palm = model
+        .points
+        .iter()
+        .position(|b| b.name == "r_palm")
+        .expect("palm");
+    let mut data = Data::new(model);
+    let tr = &sol.trajectory;
+    (0..tr.times_s.len())
+        .map(|k| {
+            forward_kinematics(model, &mut data, tr.row(&tr.q, k)).expect("fk");
+            skeleton::kinematics::body_point_in_world(model, &data, palm)
+        })
+        .collect()
+}
+
+/// The paper's 9 kg lift as its subjects moved: the loaded hand passes in front of the trunk
+/// (ahead of the hips' frontal plane, x > 0, at every grid time) and rises without going
+/// back down. The cause of the earlier swing behind the back is the heat term: with one heat
+/// coefficient of 0.5 W per N m for every joint (no published value exists) the optimum is a
+/// pendulum wind-up that takes the palm 30 cm or more behind the back.
+#[test]
+fn the_loaded_hand_passes_in_front_of_the_trunk() {
+    let (p, sol) = lift();
+    let path = palm_path(p, sol);
+    let min_x = path.iter().map(|x| x.x).fold(f64::INFINITY, f64::min);
+    assert!(min_x > 0.0, "the palm goes {min_x:.3} m behind the hips");
+    for w in path.windows(2) {
+        assert!(
+            w[1].z > w[0].z - 0.005,
+            "the palm drops: {} -> {}",
+            w[0].z,
+            w[1].z
+        );
+    }
+    let (hp, heated) = lift_with_heat(true);
+    let behind = palm_path(&hp, &heated)
+        .iter()
+        .map(|x| x.x)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        behind < -0.3,
+        "with heat the palm reaches x = {behind:.3} m"
+    );
 }
 
 #[test]
