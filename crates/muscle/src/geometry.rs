@@ -602,7 +602,16 @@ pub struct MomentArms {
     kinds: Vec<JointKind>,
     fmax_n: Vec<f64>,
     terms: Vec<Term>,
+    /// World positions of the path points (of those in `used_points`).
     world_points: Vec<DVec3>,
+    /// Unit vectors from each world point to the next (None: the same point; of the
+    /// segments in `used_segments`).
+    units: Vec<Option<DVec3>>,
+    /// The points, segments (by their first point) and wraps of `set.wraps` the terms
+    /// need, ascending: muscles no DOF of the list moves take no time.
+    used_points: Vec<u32>,
+    used_segments: Vec<u32>,
+    used_wraps: Vec<u32>,
     wrapped: Vec<Option<WrappedSegment>>,
     /// Moment arms `r[j * n + i] = -dL_i/dq_j` (m; m/m for prismatic DOF), `m x n` row-major
     /// for the `m` DOF of [`MomentArms::dofs`] and the `n` muscles.
@@ -651,6 +660,28 @@ impl MomentArms {
                 }
             }
         }
+        let mut used_segments: Vec<u32> = terms.iter().map(|t| t.segment_start).collect();
+        used_segments.sort_unstable();
+        used_segments.dedup();
+        let used_wraps: Vec<u32> = (0..set.wraps.len())
+            .filter(|&wi| {
+                terms
+                    .iter()
+                    .any(|t| t.muscle as usize == set.wraps[wi].muscle)
+            })
+            .map(|wi| wi as u32)
+            .collect();
+        let mut used_points: Vec<u32> = used_segments.iter().flat_map(|&k| [k, k + 1]).collect();
+        for &wi in &used_wraps {
+            let w = &set.wraps[wi as usize];
+            let mu = &set.muscles[w.muscle];
+            let last = w.last_segment.min(mu.point_count.saturating_sub(2));
+            for k in w.first_segment..=last {
+                used_points.extend([(mu.first_point + k) as u32, (mu.first_point + k + 1) as u32]);
+            }
+        }
+        used_points.sort_unstable();
+        used_points.dedup();
         let (n, m) = (set.len(), dofs.len());
         Ok(MomentArms {
             dofs: dofs.to_vec(),
@@ -658,6 +689,10 @@ impl MomentArms {
             fmax_n: set.muscles.iter().map(|mu| mu.fmax_n).collect(),
             terms,
             world_points: vec![DVec3::ZERO; set.points.len()],
+            units: vec![None; set.points.len().saturating_sub(1)],
+            used_points,
+            used_segments,
+            used_wraps,
             wrapped: vec![None; set.len()],
             moment_arms_m: vec![0.0; m * n],
             coefficients: vec![0.0; m * n],
@@ -679,13 +714,25 @@ impl MomentArms {
     /// Precondition: `skeleton::kinematics::forward_kinematics` has been called on `data`, and
     /// `set` is the set given to [`MomentArms::new`].
     pub fn update(&mut self, set: &MuscleSet, data: &Data) {
-        for (w, p) in self.world_points.iter_mut().zip(&set.points) {
-            *w = data.world_from_joint[p.joint].transform_point3(p.point_in_joint);
+        for &i in &self.used_points {
+            let p = &set.points[i as usize];
+            self.world_points[i as usize] =
+                data.world_from_joint[p.joint].transform_point3(p.point_in_joint);
         }
-        for w in &set.wraps {
+        for &wi in &self.used_wraps {
+            let w = &set.wraps[wi as usize];
             let first = set.muscles[w.muscle].first_point;
             let points = &self.world_points;
             self.wrapped[w.muscle] = set.wrapped_segment(w, data, |k| points[first + k]);
+        }
+        // The unit vector of each segment a term uses, once for all the DOF that move it.
+        let unit = |d: DVec3| {
+            let len = d.length();
+            if len <= 0.0 { None } else { Some(d / len) }
+        };
+        for &k in &self.used_segments {
+            let k = k as usize;
+            self.units[k] = unit(self.world_points[k + 1] - self.world_points[k]);
         }
         self.moment_arms_m.fill(0.0);
         let n = self.n();
@@ -708,23 +755,21 @@ impl MomentArms {
                     DVec3::ZERO
                 }
             };
-            // -dL/dq_j of a straight piece from x to y: -u . (dy/dq - dx/dq).
-            let piece = |x: DVec3, bx: u8, y: DVec3, by: u8| {
-                let d = y - x;
-                let len = d.length();
-                if len <= 0.0 || (t.moves & bx != 0) == (t.moves & by != 0) {
-                    0.0
-                } else {
-                    -(d / len).dot(moved(by, y) - moved(bx, x))
+            // -dL/dq_j of a straight piece from x to y with unit vector u (None: of zero
+            // length): -u . (dy/dq - dx/dq).
+            let piece = |x: DVec3, bx: u8, y: DVec3, by: u8, u: Option<DVec3>| match u {
+                Some(u) if (t.moves & bx != 0) != (t.moves & by != 0) => {
+                    -u.dot(moved(by, y) - moved(bx, x))
                 }
+                _ => 0.0,
             };
             let r = match self.wrapped[t.muscle as usize] {
                 // Wrapped: the pieces to and from the tangent points, which move with the
                 // surface's frame (bit 2); the arc between them keeps its length.
                 Some(w) if w.segment == t.segment as usize => {
-                    piece(p0, 1, w.t1, 4) + piece(w.t2, 4, p1, 2)
+                    piece(p0, 1, w.t1, 4, unit(w.t1 - p0)) + piece(w.t2, 4, p1, 2, unit(p1 - w.t2))
                 }
-                _ => piece(p0, 1, p1, 2),
+                _ => piece(p0, 1, p1, 2, self.units[k]),
             };
             self.moment_arms_m[t.row as usize * n + t.muscle as usize] += r;
         }

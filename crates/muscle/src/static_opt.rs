@@ -315,18 +315,27 @@ impl ActivationSolver {
             self.y[i] = col.iter().zip(&self.lambda).map(|(c, l)| c * l).sum();
         }
         for it in 0..60 {
-            // Activations, gradient T - C a and the Jacobian C_F C_F^T / 2 (lower triangle).
-            self.jac.fill(0.0);
+            // Activations and the gradient T - C a.
             self.grad.copy_from_slice(t);
             for i in 0..n {
-                let y = self.y[i];
-                let a = (0.5 * y).clamp(0.0, 1.0);
+                let a = (0.5 * self.y[i]).clamp(0.0, 1.0);
                 self.activations[i] = a;
                 let col = &self.ct[i * m..(i + 1) * m];
                 for (g, c) in self.grad.iter_mut().zip(col) {
                     *g -= c * a;
                 }
-                if (0.0..2.0).contains(&y) {
+            }
+            let gnorm = self.grad.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if gnorm <= tol {
+                self.dual_iterations = it;
+                self.torque_multipliers.copy_from_slice(&self.lambda);
+                return true;
+            }
+            // The Jacobian C_F C_F^T / 2 (lower triangle), only when a step follows.
+            self.jac.fill(0.0);
+            for i in 0..n {
+                if (0.0..2.0).contains(&self.y[i]) {
+                    let col = &self.ct[i * m..(i + 1) * m];
                     for j in 0..m {
                         let cj = 0.5 * col[j];
                         let row = &mut self.jac[j * m..j * m + j + 1];
@@ -335,12 +344,6 @@ impl ActivationSolver {
                         }
                     }
                 }
-            }
-            let gnorm = self.grad.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            if gnorm <= tol {
-                self.dual_iterations = it;
-                self.torque_multipliers.copy_from_slice(&self.lambda);
-                return true;
             }
             // Cholesky of the Jacobian, in place, with a small regularisation.
             let diag = (0..m).fold(0.0f64, |a, j| a.max(self.jac[j * m + j]));
