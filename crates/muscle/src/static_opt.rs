@@ -138,6 +138,8 @@ pub struct ActivationSolver {
     ct: Vec<f64>,
     y: Vec<f64>,
     y_trial: Vec<f64>,
+    /// Whether each muscle's column of `C` has a nonzero coefficient.
+    acts: Vec<bool>,
     z: Vec<f64>,
     grad: Vec<f64>,
     dir: Vec<f64>,
@@ -196,6 +198,7 @@ impl ActivationSolver {
             ct: vec![0.0; n * m],
             y: vec![0.0; n],
             y_trial: vec![0.0; n],
+            acts: vec![false; n],
             z: vec![0.0; n],
             grad: vec![0.0; m],
             dir: vec![0.0; m],
@@ -310,6 +313,11 @@ impl ActivationSolver {
                 self.ct[i * m + j] = c[j * n + i];
             }
         }
+        // Muscles whose column is zero (no DOF of the problem moves them) add nothing to
+        // the gradient or the Jacobian.
+        for i in 0..n {
+            self.acts[i] = self.ct[i * m..(i + 1) * m].iter().any(|&c| c != 0.0);
+        }
         for i in 0..n {
             let col = &self.ct[i * m..(i + 1) * m];
             self.y[i] = col.iter().zip(&self.lambda).map(|(c, l)| c * l).sum();
@@ -320,6 +328,9 @@ impl ActivationSolver {
             for i in 0..n {
                 let a = (0.5 * self.y[i]).clamp(0.0, 1.0);
                 self.activations[i] = a;
+                if !self.acts[i] {
+                    continue;
+                }
                 let col = &self.ct[i * m..(i + 1) * m];
                 for (g, c) in self.grad.iter_mut().zip(col) {
                     *g -= c * a;
@@ -334,7 +345,7 @@ impl ActivationSolver {
             // The Jacobian C_F C_F^T / 2 (lower triangle), only when a step follows.
             self.jac.fill(0.0);
             for i in 0..n {
-                if (0.0..2.0).contains(&self.y[i]) {
+                if self.acts[i] && (0.0..2.0).contains(&self.y[i]) {
                     let col = &self.ct[i * m..(i + 1) * m];
                     for j in 0..m {
                         let cj = 0.5 * col[j];

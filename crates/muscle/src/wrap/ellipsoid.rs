@@ -220,8 +220,8 @@ fn interior_multiplier(a2: DVec3, au2: DVec3, start: f64) -> (f64, DVec3) {
 
 /// The fan: the sum over the chord points `r1 + chord * i / 300`, `i = 1..=298`, of the unit
 /// directions to their closest ellipsoid points ([`fan_point`]). Each interior point's
-/// multiplier starts from the cubic extrapolation of those of the points 4, 8, 12 and 16
-/// before it (the chord is smooth, so one Newton step mostly suffices); the interleaved
+/// multiplier starts from the cubic extrapolation of those of the points 2, 4, 6 and 8
+/// before it (the chord is smooth, so one Newton step mostly suffices); the two interleaved
 /// chains keep the points' solves independent of their next neighbours'. On x86_64 the two
 /// chains' points go through SSE2 in pairs ([`pair`]), with the same operations in the same
 /// order as [`fan_point`], so the sum is the same to the last bit.
