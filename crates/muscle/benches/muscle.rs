@@ -3,8 +3,8 @@
 //! - `muscle/paper_qp_10`: the founding paper's worked example (10 elbow and forearm muscles,
 //!   wrist and elbow axes; its printed coefficients), one [`ActivationSolver::solve`].
 //! - `muscle/right_arm_posture`: a whole right arm per posture: forward kinematics of the
-//!   105-DOF P50M body, the moment arms of all 82 right-arm muscle lines of the shipped set
-//!   about the 7 DOF from the shoulder to the wrist, and the static optimization for the
+//!   105-DOF P50M body, the moment arms of the shipped set's right-side lines outside the legs
+//!   (124, 88 of them crossing the arm) about the 7 DOF from the shoulder to the wrist, and the static optimization for the
 //!   static torques of the posture (computed outside the timing), from a cold start.
 //! - `muscle/right_arm_posture_warm`: the same, alternating between two postures 0.01 rad
 //!   apart on every arm DOF, each solve warm-started from the previous multipliers (one frame
