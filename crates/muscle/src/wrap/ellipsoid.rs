@@ -28,7 +28,7 @@
 //! interior points take the same multiplier as the one root of a monotone function, warm
 //! from their neighbours ([`interior_multiplier`]): the same points, five times sooner. On
 //! x86_64 the fan's points go through SSE2 two at a time (one of each chain of warm starts),
-//! with the scalar operations in the same order: the same sum to the last bit, 1.4 times
+//! with the scalar operations in the same order: the same sum to the last bit, 1.3 to 1.4 times
 //! sooner.
 
 use glam::{DVec2, DVec3};
