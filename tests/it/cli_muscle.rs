@@ -166,36 +166,16 @@ fn bad_muscle_input_is_an_error() {
 }
 
 /// `mannequin muscle --osim`: OpenSim's arm26 static optimization from the command line,
-/// its `.sto` files read back and compared with OpenSim's reference within the activation
-/// tolerance OpenSim's own test accepts (0.005).
+/// its `.sto` files read back and compared with OpenSim's reference within 0.005 in
+/// activation (the tolerance OpenSim's own test accepts for the deprecated class): read as
+/// `Thelen2003Muscle_Deprecated` against that class's reference, and as shipped
+/// (`Thelen2003Muscle`) against its own.
 #[test]
 fn opensim_static_optimization_writes_storage_files() {
     let dir = std::env::temp_dir().join(format!("mannequin-osim-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let data = concat!(env!("CARGO_MANIFEST_DIR"), "/data/opensim/");
     let prefix = dir.join("arm26");
-    let out = mannequin(&[
-        "muscle",
-        "--osim",
-        &format!("{data}arm26.osim"),
-        "--coordinates",
-        &format!("{data}arm26_InverseKinematics.mot"),
-        "--from",
-        "0.25",
-        "--to",
-        "0.75",
-        "--physiology",
-        "--lowpass",
-        "6",
-        "--thelen-deprecated",
-        "--sto",
-        prefix.to_str().expect("utf-8 path"),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let read = |p: &std::path::Path| {
         let text = std::fs::read_to_string(p).expect("sto");
         let mut lines = text.lines().skip_while(|l| *l != "endheader").skip(1);
@@ -214,23 +194,64 @@ fn opensim_static_optimization_writes_storage_files() {
             .collect();
         (labels, rows)
     };
-    let (labels, ours) = read(&dir.join("arm26_StaticOptimization_activation.sto"));
-    let (ref_labels, reference) = read(std::path::Path::new(&format!(
-        "{data}std_Thelen2003Muscle_Deprecated_arm26_StaticOptimization_activation.sto"
-    )));
-    assert_eq!(labels, ref_labels);
-    assert_eq!(ours.len(), reference.len());
-    for (a, b) in ours.iter().zip(&reference) {
-        assert!((a[0] - b[0]).abs() < 1e-9, "times {} and {}", a[0], b[0]);
-        for c in 1..a.len() {
-            assert!(
-                (a[c] - b[c]).abs() < 0.005,
-                "{} at {}: {} vs OpenSim's {}",
-                labels[c],
-                a[0],
-                a[c],
-                b[c]
-            );
+    for (flag, reference) in [
+        (
+            Some("--thelen-deprecated"),
+            "std_Thelen2003Muscle_Deprecated_arm26_StaticOptimization_activation.sto",
+        ),
+        (
+            None,
+            "std_Thelen2003Muscle_arm26_StaticOptimization_activation.sto",
+        ),
+    ] {
+        let (model, motion) = (
+            format!("{data}arm26.osim"),
+            format!("{data}arm26_InverseKinematics.mot"),
+        );
+        let mut args = vec![
+            "muscle",
+            "--osim",
+            &model,
+            "--coordinates",
+            &motion,
+            "--from",
+            "0.25",
+            "--to",
+            "0.75",
+            "--physiology",
+            "--lowpass",
+            "6",
+            "--sto",
+            prefix.to_str().expect("utf-8 path"),
+        ];
+        args.extend(flag);
+        let out = mannequin(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let (labels, ours) = read(&dir.join("arm26_StaticOptimization_activation.sto"));
+        let (ref_labels, reference) = read(std::path::Path::new(&format!("{data}{reference}")));
+        assert_eq!(labels, ref_labels);
+        // The rows analysed (0.25 to 0.75 s; the current class's reference has all of 0 to
+        // 1 s), each matched by its time.
+        assert!(ours.len() >= 60);
+        for a in &ours {
+            let b = reference
+                .iter()
+                .find(|b| (a[0] - b[0]).abs() < 1e-9)
+                .unwrap_or_else(|| panic!("{flag:?}: no reference row at {}", a[0]));
+            for c in 1..a.len() {
+                assert!(
+                    (a[c] - b[c]).abs() < 0.005,
+                    "{flag:?}: {} at {}: {} vs OpenSim's {}",
+                    labels[c],
+                    a[0],
+                    a[c],
+                    b[c]
+                );
+            }
         }
     }
     assert!(dir.join("arm26_StaticOptimization_force.sto").exists());
