@@ -17,6 +17,17 @@ use roxmltree::Node;
 use crate::error::{OsimError, Result};
 use crate::function::Function;
 
+/// The names of a `CustomJoint`'s six transform axes, in the order of
+/// [`JointDoc::axes`]: three rotations, then three translations.
+pub(crate) const TRANSFORM_AXES: [&str; 6] = [
+    "rotation1",
+    "rotation2",
+    "rotation3",
+    "translation1",
+    "translation2",
+    "translation3",
+];
+
 /// Largest document accepted (bytes).
 pub const MAX_DOCUMENT_BYTES: usize = 64 << 20;
 /// Largest number of XML nodes accepted.
@@ -704,14 +715,7 @@ impl<'a, 'i> Reader<'a, 'i> {
                 let st = child(j, "SpatialTransform").ok_or_else(|| {
                     invalid(format!("CustomJoint {name:?} has no SpatialTransform"))
                 })?;
-                let names = [
-                    "rotation1",
-                    "rotation2",
-                    "rotation3",
-                    "translation1",
-                    "translation2",
-                    "translation3",
-                ];
+                let names = TRANSFORM_AXES;
                 for ta in elements(st) {
                     if ta.tag_name().name() != "TransformAxis" {
                         return Err(OsimError::Unsupported(format!(

@@ -31,7 +31,7 @@ use std::collections::{HashMap, HashSet};
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 use skeleton::{Data, Joint, JointKind, Model, ModelBuilder};
 
-use crate::document::{CoordinateDoc, CouplerDoc, Document, Offset};
+use crate::document::{CoordinateDoc, CouplerDoc, Document, Offset, TRANSFORM_AXES};
 use crate::error::{OsimError, Result};
 use crate::function::Function;
 
@@ -361,14 +361,6 @@ impl OsimModel {
             }
             child_seen[j.child.body] = true;
         }
-        const AXIS_NAMES: [&str; 6] = [
-            "rotation1",
-            "rotation2",
-            "rotation3",
-            "translation1",
-            "translation2",
-            "translation3",
-        ];
         // Joints in topological order: repeatedly place joints whose parent is placed.
         loop {
             let mut progressed = false;
@@ -484,14 +476,14 @@ impl OsimModel {
                         axis_limits(&drive, lower, upper, neutral).ok_or_else(|| {
                             OsimError::Invalid(format!(
                                 "transform axis {} of joint {:?} is not finite over the range of {:?}",
-                                AXIS_NAMES[ai], j.name, free.name
+                                TRANSFORM_AXES[ai], j.name, free.name
                             ))
                         })?
                     };
                     let name = if drive.is_direct() && !dof_names.contains(&free.name) {
                         free.name.clone()
                     } else {
-                        format!("{}/{}", j.name, AXIS_NAMES[ai])
+                        format!("{}/{}", j.name, TRANSFORM_AXES[ai])
                     };
                     if !dof_names.insert(name.clone()) {
                         return Err(OsimError::Invalid(format!(
@@ -518,7 +510,7 @@ impl OsimModel {
                             if drive.is_direct() {
                                 String::new()
                             } else {
-                                format!(" through joint {} {}", j.name, AXIS_NAMES[ai])
+                                format!(" through joint {} {}", j.name, TRANSFORM_AXES[ai])
                             }
                         ),
                     });
