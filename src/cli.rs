@@ -24,6 +24,13 @@ struct Cli {
     /// data/mesh/makehuman_base.obj).
     #[arg(long, value_name = "FILE.obj")]
     avatar: Option<PathBuf>,
+    /// Open the app with this OpenSim model in its OpenSim tab (e.g. data/opensim/arm26.osim).
+    #[arg(long, value_name = "FILE.osim")]
+    osim: Option<PathBuf>,
+    /// A coordinates file for that model (.mot or .sto, e.g.
+    /// data/opensim/arm26_InverseKinematics.mot).
+    #[arg(long, value_name = "FILE.mot", requires = "osim")]
+    osim_coordinates: Option<PathBuf>,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -480,6 +487,9 @@ fn dispatch(cli: Cli) -> Result<()> {
     if cli.scene.is_some() && cli.command.is_some() {
         bail!("--scene opens the app; subcommands take their scene file as an argument");
     }
+    if cli.osim.is_some() && cli.command.is_some() {
+        bail!("--osim opens the app; `muscle` takes its own --osim");
+    }
     match cli.command {
         #[cfg(feature = "gui")]
         None => {
@@ -491,6 +501,11 @@ fn dispatch(cli: Cli) -> Result<()> {
                 stage::obj_avatar::load_obj_human(&path)?;
                 options.avatar = Some(path);
             }
+            if let Some(path) = cli.osim {
+                stage::opensim_pose::OsimPose::open(&path)?;
+                options.osim = Some(path);
+            }
+            options.osim_coordinates = cli.osim_coordinates;
             for m in &options.messages {
                 eprintln!("mannequin: {m}");
             }

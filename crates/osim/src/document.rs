@@ -606,14 +606,19 @@ impl<'a, 'i> Reader<'a, 'i> {
         Ok(())
     }
 
-    fn read_coordinates(&self, joint: Node) -> Result<Vec<CoordinateDoc>> {
-        let nodes = if self.doc.version >= 40000 {
+    /// The joint's coordinate elements.
+    fn coordinate_nodes<'n>(&self, joint: Node<'n, 'n>) -> Vec<Node<'n, 'n>> {
+        if self.doc.version >= 40000 {
             child(joint, "coordinates")
                 .map(|c| elements(c).collect())
                 .unwrap_or_default()
         } else {
             set_objects(joint, "CoordinateSet")
-        };
+        }
+    }
+
+    fn read_coordinates(&self, joint: Node) -> Result<Vec<CoordinateDoc>> {
+        let nodes = self.coordinate_nodes(joint);
         let mut out = Vec::new();
         for c in nodes {
             if c.tag_name().name() != "Coordinate" {
@@ -622,6 +627,8 @@ impl<'a, 'i> Reader<'a, 'i> {
                     what(c)
                 )));
             }
+            // Without a motion_type (OpenSim 4 dropped it: the joint decides), rotational
+            // until the joint's axes say otherwise (see `read_joint`).
             let rotational = match child(c, "motion_type").map(text).unwrap_or("rotational") {
                 "rotational" => true,
                 "translational" => false,
@@ -656,7 +663,13 @@ impl<'a, 'i> Reader<'a, 'i> {
 
     fn read_joint(&self, j: Node, parent: Offset, child_offset: Offset) -> Result<JointDoc> {
         let class = j.tag_name().name().to_owned();
-        let coordinates = self.read_coordinates(j)?;
+        let mut coordinates = self.read_coordinates(j)?;
+        // Coordinates whose kind the joint gives (no motion_type element).
+        let untyped: Vec<bool> = self
+            .coordinate_nodes(j)
+            .iter()
+            .map(|c| child(*c, "motion_type").is_none())
+            .collect();
         let name = name_of(j);
         if boolean(j, "reverse", false)? {
             return Err(OsimError::Unsupported(format!("reversed joint {name:?}")));
@@ -771,6 +784,14 @@ impl<'a, 'i> Reader<'a, 'i> {
                 return Err(OsimError::Unsupported(format!(
                     "joint type {other} ({name:?})"
                 )));
+            }
+        }
+        // As OpenSim 4 types a coordinate by its joint: one that moves translation axes
+        // only is translational (a SliderJoint's, a CustomJoint's pelvis_tx).
+        for (c, untyped) in coordinates.iter_mut().zip(untyped) {
+            let moves = |k: usize| axes[k].coordinates.iter().any(|n| n == &c.name);
+            if untyped && !(0..3).any(moves) && (3..6).any(moves) {
+                c.rotational = false;
             }
         }
         Ok(JointDoc {

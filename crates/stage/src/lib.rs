@@ -33,6 +33,7 @@ pub mod muscle_overlay;
 pub mod obj;
 pub mod obj_avatar;
 pub mod opensim;
+pub mod opensim_pose;
 pub mod props;
 pub mod report;
 pub mod scene;

@@ -88,3 +88,32 @@ fn a_drag_frame_and_its_analyses_allocate_nothing() {
     let r = w.last_solve.unwrap();
     assert!(r.max_target_residual_m < 1e-3, "{r:?}");
 }
+
+#[test]
+fn posing_an_imported_model_allocates_nothing() {
+    // The OpenSim tab's state change: forward kinematics, every path (wraps included) and
+    // static optimization with muscle physiology, at a pose set by hand and at a motion's row.
+    let data = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/opensim"));
+    let mut pose = stage::opensim_pose::OsimPose::open(&data.join("arm26.osim")).unwrap();
+    pose.set_physiology(true).unwrap();
+    pose.load_motion(&data.join("arm26_InverseKinematics.mot"), Some(6.0))
+        .unwrap();
+    // Sized on a first pass over the postures.
+    for t in [0.2, 0.5, 0.8] {
+        pose.set_time(t);
+        pose.update().unwrap();
+    }
+    pose.set_coordinate(1, 2.0);
+    pose.update().unwrap();
+    let n = allocations_in(|| {
+        for t in [0.2, 0.5, 0.8] {
+            pose.set_time(t);
+            pose.update().unwrap();
+        }
+        pose.set_coordinate(1, 2.0);
+        pose.update().unwrap();
+        pose.set_coordinate(0, 0.4);
+        pose.update().unwrap();
+    });
+    assert_eq!(n, 0, "{n} allocations");
+}

@@ -120,6 +120,29 @@ impl TriangleBatch {
         }
     }
 
+    /// Appends an open tube of `slices` sides from `a` to `b` (no end caps): a thin line
+    /// drawn as a solid, cheap enough for hundreds of muscle segments.
+    pub fn push_tube(&mut self, a: Vec3, b: Vec3, radius: f32, color: [u8; 4], slices: u32) {
+        let Some(dir) = (b - a).try_normalize() else {
+            return;
+        };
+        let u = dir.any_orthonormal_vector();
+        let v = dir.cross(u);
+        let slices = slices.max(3);
+        let base = self.base();
+        for k in 0..=slices {
+            let t = std::f32::consts::TAU * k as f32 / slices as f32;
+            let n = u * t.cos() + v * t.sin();
+            self.push_vertex(a + n * radius, n, color);
+            self.push_vertex(b + n * radius, n, color);
+        }
+        for k in 0..slices {
+            let i = base + 2 * k;
+            self.indices
+                .extend_from_slice(&[i, i + 2, i + 3, i, i + 3, i + 1]);
+        }
+    }
+
     /// Appends a solid cylinder with flat ends: the side between the end centres `a` and `b`
     /// (smooth normals), and a flat disc at each end.
     pub fn push_cylinder(&mut self, a: Vec3, b: Vec3, radius: f32, color: [u8; 4]) {
@@ -476,6 +499,166 @@ pub struct Overlays {
     /// A mass carried by a motion played back (the motion scene's `load`): its body point
     /// and mass (kg), drawn as a box of water like a scene's load.
     pub carried: Option<(optim::posture::PointRef, f64)>,
+    /// An imported OpenSim model, drawn beside the mannequin (the OpenSim tab).
+    pub opensim: Option<OsimDrawing>,
+}
+
+/// Colour of an imported OpenSim model's bones (sRGB).
+pub const OSIM_BONE_COLOR: [u8; 4] = [226, 218, 196, 255];
+/// Colour of its markers (sRGB).
+pub const OSIM_MARKER_COLOR: [u8; 4] = [230, 70, 200, 255];
+/// Colour of its wrap surfaces' outlines (sRGB).
+pub const OSIM_WRAP_COLOR: [u8; 4] = [120, 190, 240, 200];
+/// Radius of its bones (m).
+const OSIM_BONE_RADIUS_M: f32 = 0.012;
+/// Radius of its muscles' paths (m).
+const OSIM_MUSCLE_RADIUS_M: f32 = 0.004;
+
+/// An imported OpenSim model as drawn: world points of its bones, joints, markers, muscle paths
+/// (coloured by activation) and wrap surfaces' outlines, all moved by the placement offset.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OsimDrawing {
+    /// Bones: from a body's origin to the frame of each joint it carries; a body that carries
+    /// no joint to twice its centre of mass.
+    pub bones: Vec<(Vec3, Vec3)>,
+    /// Joint centres (their frames on the child bodies).
+    pub joints: Vec<Vec3>,
+    /// Markers.
+    pub markers: Vec<Vec3>,
+    /// Muscle paths, muscle after muscle (path and wrap tangent points).
+    pub muscle_points: Vec<Vec3>,
+    /// Per muscle: first point, point count, activation in [0, 1].
+    pub muscles: Vec<(usize, usize, f32)>,
+    /// Wrap surfaces' outlines: line segments.
+    pub wrap_lines: Vec<(Vec3, Vec3)>,
+}
+
+/// Segments outlining a wrap surface whose frame is `world_from_surface` (three rings for a
+/// sphere or an ellipsoid, the two end rings and four generators for a cylinder).
+fn wrap_outline(
+    world_from_surface: glam::DAffine3,
+    shape: &muscle::wrap::WrapShape,
+) -> Vec<(Vec3, Vec3)> {
+    use muscle::wrap::WrapShape;
+    const N: usize = 32;
+    let mut out = Vec::new();
+    let mut ring = |centre: glam::DVec3, a: glam::DVec3, b: glam::DVec3| {
+        let at = |k: usize| {
+            let t = std::f64::consts::TAU * k as f64 / N as f64;
+            world_from_surface
+                .transform_point3(centre + a * t.cos() + b * t.sin())
+                .as_vec3()
+        };
+        for k in 0..N {
+            out.push((at(k), at(k + 1)));
+        }
+    };
+    use glam::DVec3 as V;
+    match *shape {
+        WrapShape::Sphere { radius } => {
+            let r = radius;
+            ring(V::ZERO, V::X * r, V::Y * r);
+            ring(V::ZERO, V::Y * r, V::Z * r);
+            ring(V::ZERO, V::Z * r, V::X * r);
+        }
+        WrapShape::Ellipsoid { radii } => {
+            ring(V::ZERO, V::X * radii.x, V::Y * radii.y);
+            ring(V::ZERO, V::Y * radii.y, V::Z * radii.z);
+            ring(V::ZERO, V::Z * radii.z, V::X * radii.x);
+        }
+        WrapShape::Cylinder { radius, length } => {
+            let h = 0.5 * length;
+            ring(V::Z * h, V::X * radius, V::Y * radius);
+            ring(-V::Z * h, V::X * radius, V::Y * radius);
+            for k in 0..4 {
+                let t = std::f64::consts::FRAC_PI_2 * k as f64;
+                let p = V::new(radius * t.cos(), radius * t.sin(), 0.0);
+                out.push((
+                    world_from_surface.transform_point3(p + V::Z * h).as_vec3(),
+                    world_from_surface.transform_point3(p - V::Z * h).as_vec3(),
+                ));
+            }
+        }
+    }
+    out
+}
+
+impl OsimDrawing {
+    /// The drawing of `pose` at its current state, moved by `offset` (m, world).
+    pub fn of(pose: &stage::opensim_pose::OsimPose, offset: Vec3) -> OsimDrawing {
+        let model = pose.model();
+        let doc = &model.document;
+        let place = |p: glam::DVec3| p.as_vec3() + offset;
+        let mut d = OsimDrawing::default();
+        let origin = |b: usize| place(pose.world_from_body(b).translation);
+        // A body is ground when no joint has it as its child.
+        let is_ground = |b: usize| !doc.joints.iter().any(|j| j.child.body == b);
+        let mut carries = vec![false; doc.bodies.len()];
+        for (j, (on_parent, on_child)) in doc.joints.iter().zip(pose.joint_positions()) {
+            carries[j.parent.body] = true;
+            d.joints.push(place(on_child));
+            if !is_ground(j.parent.body) {
+                d.bones.push((origin(j.parent.body), place(on_parent)));
+            }
+        }
+        for (b, body) in doc.bodies.iter().enumerate() {
+            if !carries[b] && !is_ground(b) && body.mass > 0.0 {
+                let w = pose.world_from_body(b);
+                d.bones
+                    .push((origin(b), place(w.transform_point3(2.0 * body.mass_center))));
+            }
+        }
+        d.bones.retain(|(a, b)| a.is_finite() && b.is_finite());
+        d.markers = pose.markers().map(|(_, p)| place(p)).collect();
+        let a = pose.activations();
+        for m in 0..doc.muscles.len() {
+            let first = d.muscle_points.len();
+            d.muscle_points
+                .extend(pose.muscle_path(m).iter().map(|&p| place(p)));
+            let t = a.get(m).copied().unwrap_or(0.0);
+            let t = if t.is_finite() {
+                t.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            d.muscles
+                .push((first, d.muscle_points.len() - first, t as f32));
+        }
+        for (_, frame, surface) in pose.wraps() {
+            let moved = glam::DAffine3::from_translation(offset.as_dvec3()) * frame;
+            d.wrap_lines.extend(wrap_outline(moved, &surface.shape));
+        }
+        d
+    }
+
+    /// The lowest height (world z) of the model's joints, bones, markers and muscle paths.
+    pub fn lowest(&self) -> Option<f32> {
+        self.joints
+            .iter()
+            .chain(&self.markers)
+            .chain(&self.muscle_points)
+            .copied()
+            .chain(self.bones.iter().flat_map(|&(a, b)| [a, b]))
+            .map(|p| p.z)
+            .filter(|z| z.is_finite())
+            .reduce(f32::min)
+    }
+
+    /// Centre and radius of a sphere holding the model's joints and bones.
+    pub fn bounds(&self) -> Option<(Vec3, f32)> {
+        let points: Vec<Vec3> = self
+            .joints
+            .iter()
+            .copied()
+            .chain(self.bones.iter().flat_map(|&(a, b)| [a, b]))
+            .filter(|p| p.is_finite())
+            .collect();
+        if points.is_empty() {
+            return None;
+        }
+        let b = bounding_sphere(&points);
+        Some((b.0, b.1.max(0.1)))
+    }
 }
 
 /// Fills `out` for `world` and the panels' `overlays`, reusing its allocations.
@@ -559,6 +742,22 @@ pub fn extract_into(
         caster_points.push(at - half);
         caster_points.push(at + half);
     }
+    if let Some(o) = &overlays.opensim {
+        for &(a, b) in &o.bones {
+            out.opaque
+                .push_capsule(a, b, OSIM_BONE_RADIUS_M, OSIM_BONE_COLOR);
+            caster_points.push(a);
+            caster_points.push(b);
+        }
+        for &(first, n, t) in &o.muscles {
+            let color = crate::overlay::heat_color(t);
+            let path = &o.muscle_points[first..first + n];
+            for w in path.windows(2) {
+                out.opaque
+                    .push_tube(w[0], w[1], OSIM_MUSCLE_RADIUS_M, color, 6);
+            }
+        }
+    }
     out.shadow_caster_indices = out.opaque.indices.len() as u32;
     let avatar = world.avatar_bounds();
     out.avatar_bounds = avatar;
@@ -633,6 +832,27 @@ pub fn extract_into(
                     color,
                 });
             }
+        }
+    }
+
+    if let Some(o) = &overlays.opensim {
+        for &j in &o.joints {
+            out.xray
+                .push_sphere(j, 0.6 * HANDLE_RADIUS_M, [250, 220, 90, 255], 6);
+        }
+        for &m in &o.markers {
+            out.xray
+                .push_sphere(m, 0.5 * HANDLE_RADIUS_M, OSIM_MARKER_COLOR, 6);
+        }
+        for &(a, b) in &o.wrap_lines {
+            out.xray_lines.push(LineVertex {
+                position: a.to_array(),
+                color: OSIM_WRAP_COLOR,
+            });
+            out.xray_lines.push(LineVertex {
+                position: b.to_array(),
+                color: OSIM_WRAP_COLOR,
+            });
         }
     }
 

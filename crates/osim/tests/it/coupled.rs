@@ -486,3 +486,48 @@ fn arm26_with_a_coupled_elbow_translation() {
         }
     }
 }
+
+#[test]
+fn a_coordinate_without_motion_type_takes_its_kind_from_the_joint() {
+    // OpenSim 4 documents carry no motion_type: a coordinate that moves translation axes
+    // only (gait2392's pelvis_tx) is translational. Here the hip's coordinate is moved from
+    // rotation1 to translation1.
+    let text = knee_text().replacen(
+        "<TransformAxis name=\"rotation1\"><coordinates>hip_flexion</coordinates><axis>0 0 1</axis><LinearFunction name=\"function\"><coefficients>1 0</coefficients></LinearFunction>",
+        "<TransformAxis name=\"rotation1\"><coordinates></coordinates><axis>0 0 1</axis><Constant name=\"function\"><value>0</value></Constant>",
+        1,
+    );
+    let text = text.replacen(
+        "<TransformAxis name=\"translation1\"><coordinates></coordinates><axis>1 0 0</axis><Constant name=\"function\"><value>0</value></Constant>",
+        "<TransformAxis name=\"translation1\"><coordinates>hip_flexion</coordinates><axis>1 0 0</axis><LinearFunction name=\"function\"><coefficients>1 0</coefficients></LinearFunction>",
+        1,
+    );
+    assert_ne!(text, knee_text());
+    let m = OsimModel::from_xml(&text).expect("imports");
+    let i = m
+        .coordinates
+        .iter()
+        .position(|c| c == "hip_flexion")
+        .expect("hip");
+    assert!(!m.coordinate_rotational[i], "hip_flexion is translational");
+    // Its value is a distance: the thigh slides along the hip frame's x by q.
+    let thigh = m.body_index("thigh").expect("thigh");
+    let at = |v: f64| {
+        let mut q: Vec<f64> = m.coordinate_ranges.iter().map(|_| 0.0).collect();
+        q[i] = v;
+        let mut data = Data::new(&m.model);
+        let mut qa = vec![0.0; m.model.nv()];
+        m.forward_kinematics(&mut data, &q, &mut qa).expect("fk");
+        m.world_from_body(&data, thigh).translation
+    };
+    let moved = (at(0.1) - at(0.0)).length();
+    assert!((moved - 0.1).abs() < 1e-12, "{moved}");
+    // The same coordinate with an explicit rotational motion_type is refused, with its name.
+    let typed = text.replacen(
+        "<Coordinate name=\"hip_flexion\">",
+        "<Coordinate name=\"hip_flexion\"><motion_type>rotational</motion_type>",
+        1,
+    );
+    let e = OsimModel::from_xml(&typed).expect_err("kind mismatch");
+    assert!(e.to_string().contains("hip_flexion"), "{e}");
+}

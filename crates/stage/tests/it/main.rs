@@ -2,6 +2,7 @@
 //! one subject. (`no_alloc.rs`, whose counting allocator is global to its binary, stays apart.)
 
 mod export;
+mod opensim_pose;
 mod proptest_scenes;
 mod rig;
 mod skinning;

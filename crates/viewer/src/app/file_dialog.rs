@@ -34,6 +34,10 @@ pub enum Purpose {
     OpenMotion,
     /// Where the screenshot goes.
     Screenshot,
+    /// An OpenSim model for the OpenSim tab.
+    OpenOsim,
+    /// A coordinates file for the OpenSim tab's model.
+    OpenOsimMotion,
 }
 
 impl Purpose {
@@ -49,6 +53,8 @@ impl Purpose {
             Purpose::AddProp => "Add prop (OBJ)",
             Purpose::OpenMotion => "Open motion scene",
             Purpose::Screenshot => "Save screenshot",
+            Purpose::OpenOsim => "Open OpenSim model",
+            Purpose::OpenOsimMotion => "Open coordinates (.mot, .sto)",
         }
     }
 
@@ -69,6 +75,8 @@ impl Purpose {
             Purpose::ExportBvh => &["bvh"],
             Purpose::LoadAvatar | Purpose::AddProp => &["obj"],
             Purpose::Screenshot => &["png"],
+            Purpose::OpenOsim => &["osim"],
+            Purpose::OpenOsimMotion => &["mot", "sto"],
         }
     }
 }

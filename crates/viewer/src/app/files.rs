@@ -359,7 +359,8 @@ impl Files {
     }
 
     /// Files dropped onto the window: a scene opens, a `.glb`/`.gltf` posture is imported,
-    /// an OBJ asks whether it is the avatar or a prop. Other kinds are a message.
+    /// an OBJ asks whether it is the avatar or a prop, an OpenSim model (`.osim`) or
+    /// coordinates file (`.mot`, `.sto`) goes to the OpenSim tab. Other kinds are a message.
     pub(super) fn dropped(&mut self, paths: &[PathBuf], cx: &mut Ctx) -> Option<Request> {
         let mut request = None;
         for p in paths {
@@ -372,8 +373,13 @@ impl Files {
                 "json" => request = Some(Request::Load(p.clone())),
                 "glb" | "gltf" => import_gltf(cx, p),
                 "obj" => self.dropped_obj = Some(p.clone()),
+                "osim" => request = Some(Request::Chosen(Purpose::OpenOsim, p.clone())),
+                "mot" | "sto" => {
+                    request = Some(Request::Chosen(Purpose::OpenOsimMotion, p.clone()));
+                }
                 _ => cx.report(format!(
-                    "{}: not a file mannequin opens (scene .json, .obj, .glb or .gltf)",
+                    "{}: not a file mannequin opens (scene .json, .obj, .glb, .gltf, OpenSim \
+                     .osim, .mot or .sto)",
                     p.display()
                 )),
             }

@@ -62,6 +62,7 @@ mod joints;
 mod measures;
 pub mod motion;
 mod muscles;
+pub mod opensim;
 pub mod reach;
 mod solver;
 pub mod status;
@@ -91,6 +92,10 @@ pub struct AppOptions {
     pub avatar: Option<PathBuf>,
     /// A motion scene to put in the Motion tab at start (`--scene` given a motion scene).
     pub motion_scene: Option<PathBuf>,
+    /// An OpenSim model to open in the OpenSim tab at start (`--osim FILE.osim`).
+    pub osim: Option<PathBuf>,
+    /// A coordinates file for that model (`--osim-coordinates FILE.mot`).
+    pub osim_coordinates: Option<PathBuf>,
     /// The folder where the app keeps its recent files (`None`: they last the session):
     /// [`ENV_CONFIG_DIR`], else `$XDG_CONFIG_HOME/mannequin`, else `~/.config/mannequin`.
     pub config_dir: Option<PathBuf>,
@@ -130,6 +135,8 @@ impl AppOptions {
             screenshot,
             avatar: None,
             motion_scene: None,
+            osim: None,
+            osim_coordinates: None,
             config_dir: config_dir_from_env(),
         })
     }
@@ -400,17 +407,20 @@ pub enum Tab {
     Muscles,
     /// Motion prediction and playback.
     Motion,
+    /// An imported OpenSim model: its coordinates, torques and muscles.
+    OpenSim,
     /// Scene files, recent files, export and import, display.
     File,
 }
 
 impl Tab {
     /// Every tab in order.
-    pub const ALL: [Tab; 5] = [
+    pub const ALL: [Tab; 6] = [
         Tab::Pose,
         Tab::Analyse,
         Tab::Muscles,
         Tab::Motion,
+        Tab::OpenSim,
         Tab::File,
     ];
 
@@ -421,6 +431,7 @@ impl Tab {
             Tab::Analyse => "Analyse",
             Tab::Muscles => "Muscles",
             Tab::Motion => "Motion",
+            Tab::OpenSim => "OpenSim",
             Tab::File => "Files",
         }
     }
@@ -479,6 +490,7 @@ struct Panels {
     reach: reach::ReachPanel,
     stress: stress::StressPanel,
     motion: motion::MotionPanel,
+    opensim: opensim::OpenSimPanel,
     tools: tools::Tools,
 }
 
@@ -595,6 +607,12 @@ impl MannequinApp {
         if let Some(path) = &options.motion_scene {
             app.open_motion_scene(path);
         }
+        if let Some(path) = &options.osim {
+            app.open_osim(path);
+        }
+        if let Some(path) = &options.osim_coordinates {
+            app.open_osim_coordinates(path);
+        }
         app.solve.needs_solve = app.world.needs_solve();
         app.refresh_scene();
         Ok(app)
@@ -619,6 +637,26 @@ impl MannequinApp {
     /// What the panels draw besides the session.
     pub fn overlays(&self) -> &Overlays {
         &self.overlays
+    }
+
+    /// Opens an OpenSim model in the OpenSim tab (and shows the tab); an error becomes a
+    /// message.
+    pub fn open_osim(&mut self, path: &std::path::Path) {
+        let (panels, mut cx) = self.parts();
+        panels.opensim.open(path, &mut cx);
+        self.shell.tab = Tab::OpenSim;
+    }
+
+    /// Reads a coordinates file for the OpenSim tab's model; an error becomes a message.
+    pub fn open_osim_coordinates(&mut self, path: &std::path::Path) {
+        let (panels, mut cx) = self.parts();
+        panels.opensim.open_motion(path, &mut cx);
+        self.shell.tab = Tab::OpenSim;
+    }
+
+    /// The OpenSim tab's state.
+    pub fn opensim(&self) -> &opensim::OpenSimPanel {
+        &self.panels.opensim
     }
 
     /// The posing session.
@@ -874,6 +912,7 @@ impl MannequinApp {
             panels.motion.update(&mut cx);
             panels.stress.update(ui.ctx(), &mut cx);
             panels.reach.update(&mut cx);
+            panels.opensim.update(&mut cx);
         }
         self.poll_screenshot();
         {
@@ -1023,6 +1062,10 @@ impl MannequinApp {
                 self.panels.motion.path = p.display().to_string();
                 self.shell.tab = Tab::Motion;
             }
+            Some(files::Request::Chosen(Purpose::OpenOsim, p)) => self.open_osim(&p),
+            Some(files::Request::Chosen(Purpose::OpenOsimMotion, p)) => {
+                self.open_osim_coordinates(&p);
+            }
             Some(files::Request::Chosen(Purpose::Screenshot, p)) => {
                 self.shell.screenshot_path = p.display().to_string();
                 self.shell.pending_screenshot = Some(p);
@@ -1142,7 +1185,7 @@ impl MannequinApp {
 
     fn exit_and_screenshot(&mut self, ctx: &egui::Context) {
         let Some(n) = self.shell.exit_after_frames else {
-            if self.solving() || self.panels.motion.animating() {
+            if self.solving() || self.panels.motion.animating() || self.panels.opensim.animating() {
                 ctx.request_repaint();
             }
             return;
@@ -1198,6 +1241,15 @@ impl MannequinApp {
                     panels.stress.section_ui(ui, &mut cx);
                 }
                 Tab::Motion => self.panels.motion.controls_ui(ui),
+                Tab::OpenSim => {
+                    let dialog = {
+                        let (panels, mut cx) = self.parts();
+                        panels.opensim.ui(ui, &mut cx)
+                    };
+                    if let Some((purpose, start)) = dialog {
+                        self.panels.files.open_dialog(purpose, &start);
+                    }
+                }
                 Tab::File => {
                     let request = {
                         let (panels, mut cx) = self.parts();

@@ -7,5 +7,6 @@ mod render;
 mod scene_objects;
 mod ui;
 mod ui_files;
+mod ui_opensim;
 mod ui_picking;
 mod ui_tools;
