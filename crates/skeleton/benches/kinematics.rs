@@ -20,6 +20,10 @@ fn kinematics(c: &mut Criterion) {
     c.bench_function("fk_full_body", |b| {
         b.iter(|| forward_kinematics(&m, &mut d, black_box(&q)))
     });
+    let (mut s, mut co) = (vec![0.0; m.nv()], vec![0.0; m.nv()]);
+    c.bench_function("sin_cos_105", |b| {
+        b.iter(|| skeleton::fastmath::sin_cos_slice(black_box(&q), &mut s, &mut co))
+    });
     let points: Vec<usize> = ["r_palm", "l_palm", "eyes", "l_heel", "r_index_tip"]
         .iter()
         .map(|n| m.point_index(n).expect("point"))

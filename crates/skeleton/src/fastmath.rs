@@ -5,7 +5,9 @@
 //! pi/2 (Cody-Waite reduction with a three-part pi/2), then sin and cos are their Taylor
 //! series, whose truncation error on that interval is below 1e-16 (the next terms are
 //! `r^17 / 17! < 5e-17` and `r^18 / 18! < 3e-18`). Arguments beyond 1e5 rad or not finite use
-//! the standard library.
+//! the standard library. The quadrant's swap and signs are bit masks, not branches, so that
+//! [`sin_cos_slice`] vectorises: four angles at a time where the processor has AVX (chosen at
+//! run time, the same values bit for bit), two with the SSE2 every x86_64 has.
 
 /// `(sin x, cos x)`, within a few units in the last place of the standard library's result for
 /// `|x| <= 1e5`.
@@ -23,8 +25,14 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 pub fn sin_cos_slice(x: &[f64], s: &mut [f64], c: &mut [f64]) {
     let n = x.len().min(s.len()).min(c.len());
     let (x, s, c) = (&x[..n], &mut s[..n], &mut c[..n]);
-    for i in 0..n {
-        (s[i], c[i]) = kernel(x[i]);
+    #[cfg(target_arch = "x86_64")]
+    let done = wide::kernel_slice(x, s, c);
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = false;
+    if !done {
+        for i in 0..n {
+            (s[i], c[i]) = kernel(x[i]);
+        }
     }
     for ((xi, si), ci) in x.iter().zip(s.iter_mut()).zip(c.iter_mut()) {
         if xi.is_nan() || xi.abs() > 1.0e5 {
@@ -70,13 +78,46 @@ fn kernel(x: f64) -> (f64, f64) {
     // m = k - 4 round(k / 4) is in {-2, -1, 0, 1, 2}, and m = +-2 is quadrant 2.
     // Odd quadrants swap sine and cosine; the sine is negative in quadrants 2, 3 (m = +-2, -1)
     // and the cosine in quadrants 1, 2 (m = 1, +-2).
+    // Selections by bit masks rather than branches, so that a slice of angles vectorises.
     let m = k - 4.0 * ((k * 0.25 + ROUND) - ROUND);
-    let odd = m.abs() == 1.0;
-    let (a, b) = if odd { (c, s) } else { (s, c) };
+    let all = |yes: bool| 0u64.wrapping_sub(yes as u64);
+    let odd = all(m.abs() == 1.0);
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let a = (sb & !odd) | (cb & odd);
+    let b = (cb & !odd) | (sb & odd);
     let half = m.abs() == 2.0;
-    let sa = if half || m == -1.0 { -a } else { a };
-    let cb = if half || m == 1.0 { -b } else { b };
-    (sa, cb)
+    const SIGN: u64 = 1 << 63;
+    let sa = a ^ (all(half || m == -1.0) & SIGN);
+    let cb = b ^ (all(half || m == 1.0) & SIGN);
+    (f64::from_bits(sa), f64::from_bits(cb))
+}
+
+/// The slice's kernel compiled for AVX where the processor has it (found at run time): four
+/// angles at a time instead of two. The same operations in the same order without fused
+/// multiply-adds, so the values are those of [`kernel`], bit for bit.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod wide {
+    /// Fills `s` and `c` (of `x`'s length) and returns true where AVX is present; false,
+    /// touching nothing, elsewhere.
+    pub(super) fn kernel_slice(x: &[f64], s: &mut [f64], c: &mut [f64]) -> bool {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return false;
+        }
+        // SAFETY: the processor supports AVX (checked above), the one requirement of
+        // `avx_slice`'s target feature.
+        unsafe { avx_slice(x, s, c) };
+        true
+    }
+
+    #[target_feature(enable = "avx")]
+    fn avx_slice(x: &[f64], s: &mut [f64], c: &mut [f64]) {
+        let n = x.len().min(s.len()).min(c.len());
+        let (x, s, c) = (&x[..n], &mut s[..n], &mut c[..n]);
+        for i in 0..n {
+            (s[i], c[i]) = super::kernel(x[i]);
+        }
+    }
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@ use glam::{DAffine3, DMat3, DVec3};
 
 use crate::data::Data;
 use crate::error::SkeletonError;
-use crate::model::{JointKind, Model, NO_PARENT};
+use crate::model::{FixedForm, JointKind, Model, NO_PARENT};
 
 /// Transform of joint `i` relative to its parent (or to the world, for a root) at value `qi`:
 /// `parent_from_joint_zero[i] * Rz(qi)` (revolute) or `* Tz(qi)` (prismatic).
@@ -13,6 +13,41 @@ use crate::model::{JointKind, Model, NO_PARENT};
 pub fn parent_from_joint(model: &Model, i: usize, qi: f64) -> DAffine3 {
     let fixed = model.parent_from_joint_zero[i];
     apply_joint_motion(fixed, model.kinds[i], qi)
+}
+
+/// `parent * fixed`, where `form` is `fixed`'s [`FixedForm`]: for a rotation by multiples of
+/// 90 degrees the parent's columns permuted and negated, and the translation only where
+/// there is one.
+#[inline(always)]
+fn compose(parent: &DAffine3, fixed: &DAffine3, form: FixedForm) -> DAffine3 {
+    match form {
+        FixedForm::Axes { axis, sign, along } => {
+            let m = &parent.matrix3;
+            let col = |k: u8| match k {
+                0 => m.x_axis,
+                1 => m.y_axis,
+                _ => m.z_axis,
+            };
+            let t = fixed.translation;
+            // The product's other terms are products by zero: leaving them out changes no value.
+            let translation = match along {
+                0 => m.x_axis * t.x + parent.translation,
+                1 => m.y_axis * t.y + parent.translation,
+                2 => m.z_axis * t.z + parent.translation,
+                3 => parent.translation,
+                _ => *m * t + parent.translation,
+            };
+            DAffine3 {
+                matrix3: DMat3::from_cols(
+                    col(axis[0]) * sign[0],
+                    col(axis[1]) * sign[1],
+                    col(axis[2]) * sign[2],
+                ),
+                translation,
+            }
+        }
+        FixedForm::General => *parent * *fixed,
+    }
 }
 
 /// `frame * Rz(q)` or `frame * Tz(q)`, computed on the columns (no full matrix product).
@@ -43,9 +78,10 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
     crate::fastmath::sin_cos_slice(q, &mut data.joint_sin, &mut data.joint_cos);
     // Slices of one length let the compiler drop the bounds checks on index `i`.
     let n = model.nv();
-    let (parents, fixed, kinds) = (
+    let (parents, fixed, forms, kinds) = (
         &model.parents[..n],
         &model.parent_from_joint_zero[..n],
+        &model.fixed_forms[..n],
         &model.kinds[..n],
     );
     let (sin, cos, q) = (&data.joint_sin[..n], &data.joint_cos[..n], &q[..n]);
@@ -55,7 +91,7 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
         let base = if p == NO_PARENT {
             fixed[i]
         } else {
-            w[p] * fixed[i]
+            compose(&w[p], &fixed[i], forms[i])
         };
         w[i] = match kinds[i] {
             JointKind::Revolute => rotate_z(base, sin[i], cos[i]),
@@ -103,9 +139,10 @@ pub fn forward_kinematics_subset(
         }
         next = i + 1;
     }
-    let (parents, fixed, kinds) = (
+    let (parents, fixed, forms, kinds) = (
         &model.parents[..n],
         &model.parent_from_joint_zero[..n],
+        &model.fixed_forms[..n],
         &model.kinds[..n],
     );
     let (sin, cos) = (&mut data.joint_sin[..n], &mut data.joint_cos[..n]);
@@ -120,7 +157,7 @@ pub fn forward_kinematics_subset(
         let base = if p == NO_PARENT {
             fixed[i]
         } else {
-            w[p] * fixed[i]
+            compose(&w[p], &fixed[i], forms[i])
         };
         w[i] = match kinds[i] {
             JointKind::Revolute => rotate_z(base, sin[i], cos[i]),

@@ -75,6 +75,57 @@ pub struct Segment {
     pub joint: usize,
 }
 
+/// The shape of a joint's constant transform, for composing it without a full product.
+///
+/// Most DH joints turn their frame by a multiple of 90 degrees: every column of the rotation
+/// is a coordinate axis of the parent's frame, up to its sign, so `parent * fixed` permutes
+/// and negates the parent's columns instead of multiplying (the same values: the products by
+/// 0 and 1 that a full product would add change nothing but the sign of a zero).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum FixedForm {
+    /// Column `k` of the rotation is `sign[k]` times the parent's axis `axis[k]`; the
+    /// translation is zero (`along == 3`), along the parent's axis `along` only (`0..3`), or
+    /// any (`along == 4`).
+    Axes {
+        axis: [u8; 3],
+        sign: [f64; 3],
+        along: u8,
+    },
+    /// Any other rotation.
+    General,
+}
+
+impl FixedForm {
+    /// The form of `fixed`.
+    pub(crate) fn of(fixed: &DAffine3) -> FixedForm {
+        let cols = [
+            fixed.matrix3.x_axis,
+            fixed.matrix3.y_axis,
+            fixed.matrix3.z_axis,
+        ];
+        let mut axis = [0u8; 3];
+        let mut sign = [0.0; 3];
+        for (k, c) in cols.iter().enumerate() {
+            let v = c.to_array();
+            let Some(j) = v.iter().position(|x| *x == 1.0 || *x == -1.0) else {
+                return FixedForm::General;
+            };
+            if v.iter().enumerate().any(|(i, x)| i != j && *x != 0.0) {
+                return FixedForm::General;
+            }
+            axis[k] = j as u8;
+            sign[k] = v[j];
+        }
+        let t = fixed.translation.to_array();
+        let along = match t.iter().filter(|x| **x != 0.0).count() {
+            0 => 3,
+            1 => t.iter().position(|x| *x != 0.0).unwrap_or(0) as u8,
+            _ => 4,
+        };
+        FixedForm::Axes { axis, sign, along }
+    }
+}
+
 /// The compiled, immutable human (or sample) model.
 ///
 /// Per-joint arrays all have length [`Model::nv`] and are indexed by joint (= DOF) index.
@@ -92,6 +143,9 @@ pub struct Model {
     pub parent_from_joint_zero: Vec<DAffine3>,
     /// World transform of every joint frame in the zero posture (`q = 0`).
     pub world_from_joint_zero: Vec<DAffine3>,
+    /// How each `parent_from_joint_zero` composes in forward kinematics (derived from it
+    /// when the model is built; the model is immutable).
+    pub(crate) fixed_forms: Vec<FixedForm>,
     /// Lower limits (rad or m).
     pub lower: Vec<f64>,
     /// Upper limits (rad or m).
@@ -518,6 +572,7 @@ impl ModelBuilder {
             dof_names: self.joints.iter().map(|j| j.name.clone()).collect(),
             kinds: self.joints.iter().map(|j| j.kind).collect(),
             parents,
+            fixed_forms: parent_from_joint_zero.iter().map(FixedForm::of).collect(),
             parent_from_joint_zero,
             world_from_joint_zero: world,
             lower: self.joints.iter().map(|j| j.lower).collect(),

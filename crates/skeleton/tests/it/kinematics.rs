@@ -340,3 +340,60 @@ fn the_subset_kinematics_rejects_bad_joint_lists() {
     assert!(chains_to(&m, [3]).is_err());
     assert_eq!(chains_to(&m, [2]).expect("chain"), vec![0, 1, 2]);
 }
+
+#[test]
+fn forward_kinematics_equals_the_chain_of_full_products() {
+    // The transforms composed as `(world(parent) * parent_from_joint_zero) * Rz(q)` with
+    // glam's full product, against the kinematics that permutes columns for the joints turned by
+    // multiples of 90 degrees: equal values (`==`: only the sign of a zero may differ).
+    let mut models = vec![human_p50m()];
+    for seed in 1..4 {
+        models.push(skeleton::sample_models::random_tree(
+            30,
+            seed,
+            seed % 2 == 0,
+        ));
+    }
+    for m in &models {
+        let mut rng = Lcg::new(11);
+        for _ in 0..20 {
+            let q: Vec<f64> = (0..m.nv())
+                .map(|i| rng.range(m.lower[i].max(-3.0), m.upper[i].min(3.0)))
+                .collect();
+            let mut d = Data::new(m);
+            forward_kinematics(m, &mut d, &q).expect("fk");
+            let mut world = Vec::with_capacity(m.nv());
+            for i in 0..m.nv() {
+                let fixed = m.parent_from_joint_zero[i];
+                let base = match m.parents[i] {
+                    skeleton::model::NO_PARENT => fixed,
+                    p => world[p] * fixed,
+                };
+                // Then the joint's own motion on the columns, as the kinematics applies it.
+                let (s, c) = skeleton::fastmath::sin_cos(q[i]);
+                let (x, y, z) = (
+                    base.matrix3.x_axis,
+                    base.matrix3.y_axis,
+                    base.matrix3.z_axis,
+                );
+                let w = match m.kinds[i] {
+                    skeleton::JointKind::Revolute => glam::DAffine3 {
+                        matrix3: glam::DMat3::from_cols(x * c + y * s, y * c - x * s, z),
+                        translation: base.translation,
+                    },
+                    skeleton::JointKind::Prismatic => glam::DAffine3 {
+                        matrix3: base.matrix3,
+                        translation: base.translation + z * q[i],
+                    },
+                };
+                world.push(w);
+                let got = d.world_from_joint[i];
+                assert!(
+                    got.matrix3 == w.matrix3 && got.translation == w.translation,
+                    "joint {i} ({}): {got:?} against {w:?}",
+                    m.dof_names[i]
+                );
+            }
+        }
+    }
+}
