@@ -15,6 +15,35 @@ fn scene(name: &str) -> String {
 }
 
 #[test]
+fn every_shipped_posture_scene_is_solved() {
+    // The examples are reachable: each converges and meets every row. The elbow on the
+    // armrest with the hand turned down has inconsistent linearised constraints at the
+    // standing start; stopping there once reported it unreachable with the hand 25 cm off.
+    let dir = format!("{}/assets/scenes", env!("CARGO_MANIFEST_DIR"));
+    let mut solved = 0;
+    for entry in std::fs::read_dir(&dir).expect("scenes") {
+        let path = entry.expect("entry").path();
+        let text = std::fs::read_to_string(&path).expect("scene");
+        if text.contains("\"duration_s\"") {
+            continue; // a motion scene (`mannequin motion`)
+        }
+        let out = mannequin(&["solve", path.to_str().expect("utf8"), "--json"]);
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            path.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        assert_eq!(v["status"], "Converged", "{}", path.display());
+        let viol = v["max_violation"].as_f64().expect("violation");
+        assert!(viol < 1e-6, "{}: violation {viol}", path.display());
+        solved += 1;
+    }
+    assert!(solved >= 7, "{solved} posture scenes");
+}
+
+#[test]
 fn solve_prints_report_posture_and_torques() {
     let dir = std::env::temp_dir().join(format!("mannequin-solve-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");

@@ -666,19 +666,16 @@ fn solve_posture_once(
     let mut x = vec![0.0; reduced.active().len()];
     reduced.variables(&[], &mut x);
     let x0 = x.clone();
-    // Phase 1 stops where the linearised constraints turn inconsistent; phase 2 then relaxes
-    // the soft targets itself (Euclidean distances give a better closest posture than the l1
-    // elastic mode) and keeps elastic mode for the hard constraints.
-    let mut solver = SqpSolver::for_problem(
-        &reduced,
-        SqpOptions {
-            elastic_mode: false,
-            ..options
-        },
-    );
+    // Phase 1 solves the problem as it is, through elastic mode where the linearised
+    // constraints are inconsistent (from the standing start they can be at the first step,
+    // e.g. an elbow held on a plane with the hand turned: stopping there declared a reachable
+    // target unreachable), leaving it once they are consistent again. Where it ends violated,
+    // phase 2 relaxes the soft targets itself from the start (Euclidean distances give a
+    // better closest posture than the l1 elastic mode) and keeps elastic mode for the hard
+    // constraints.
+    let mut solver = SqpSolver::for_problem(&reduced, options);
     let mut report = solver.solve(&mut reduced, &mut x, SqpStart::Cold);
     let mut multipliers = Multipliers::of(&solver, &reduced);
-    solver.options.elastic_mode = options.elastic_mode;
     let failed = !matches!(
         report.status,
         SqpStatus::Converged | SqpStatus::InvalidInput | SqpStatus::TimeLimit

@@ -23,6 +23,45 @@ fn bench_solve(c: &mut Criterion) {
             })
         },
     );
+    // Every shipped posture scene (the motion scene is `mannequin motion`'s).
+    let mut names: Vec<_> = std::fs::read_dir(root.join("assets/scenes"))
+        .expect("scenes")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| std::fs::read_to_string(p).is_ok_and(|t| !t.contains("\"duration_s\"")))
+        .collect();
+    names.sort();
+    for path in names {
+        let scene = Scene::load(&path).expect("scene");
+        let name = path.file_stem().map(|n| n.to_string_lossy().into_owned());
+        c.bench_function(&format!("cold solve {}", name.unwrap_or_default()), |b| {
+            b.iter(|| {
+                let mut s = Session::headless(black_box(&scene)).expect("session");
+                black_box(s.solve_cold().expect("solve"));
+            })
+        });
+    }
+    // A hand target inside the table: unreachable, the closest posture found.
+    let mut scene = Scene::load(&root.join("assets/scenes/reach-over-table.json")).expect("scene");
+    let inside = scene
+        .objects
+        .iter()
+        .flat_map(|o| o.shapes.iter())
+        .find_map(|s| match s {
+            optim::geometry::Obstacle::Box { center, .. } => Some(*center),
+            _ => None,
+        });
+    if let (Some(c0), Some(t)) = (inside, scene.problem.targets.first_mut()) {
+        t.target = Some(c0);
+        c.bench_function(
+            "cold solve reach-over-table, target inside the table (unreachable)",
+            |b| {
+                b.iter(|| {
+                    let mut s = Session::headless(black_box(&scene)).expect("session");
+                    black_box(s.solve_cold().expect("solve"));
+                })
+            },
+        );
+    }
     let spec = StudySpec::load(&root.join("examples/workstation/study.json")).expect("spec");
     let study = Study::new(spec).expect("study");
     let mut case = 0;
