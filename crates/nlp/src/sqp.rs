@@ -200,6 +200,12 @@ pub struct SqpOptions {
     /// (e.g. `optim::ik::solve_posture` turns unreachable targets into distances to
     /// minimise). Default `true`.
     pub elastic_mode: bool,
+    /// Most iterations a solve takes in elastic mode; then it stops with
+    /// [`SqpStatus::Unreachable`] and the best iterate, as with [`SqpOptions::elastic_mode`]
+    /// off (for callers that relax an unreachable problem their own way but let the solve pass
+    /// through inconsistent linearisations on its way to a feasible point). Default
+    /// `usize::MAX`.
+    pub elastic_iterations: usize,
     /// Armijo sufficient-decrease constant of the line search. Default `1e-4`.
     pub armijo: f64,
     /// Smallest step length tried by the line search before it is declared failed. Default
@@ -229,6 +235,7 @@ impl Default for SqpOptions {
             elastic_weight: 10.0,
             elastic_proximal: 1e-4,
             elastic_mode: true,
+            elastic_iterations: usize::MAX,
             armijo: 1e-4,
             min_step: 1e-10,
             second_order_correction: true,
@@ -762,10 +769,14 @@ impl SqpSolver {
         let mut k = 0;
         let mut attempts = 0;
         let mut elastic_exits = 0;
+        let mut elastic_k = 0;
         loop {
             attempts += 1;
             if k >= self.options.max_iterations || attempts > max_attempts {
                 return self.finish(SqpStatus::MaxIterations, true, x, t0, k);
+            }
+            if self.elastic && elastic_k >= self.options.elastic_iterations {
+                return self.finish(SqpStatus::Unreachable, true, x, t0, k);
             }
             if self.out_of_time(t0) {
                 return self.finish(SqpStatus::TimeLimit, true, x, t0, k);
@@ -894,6 +905,9 @@ impl SqpSolver {
             }
             self.accept_multipliers();
             k += 1;
+            if self.elastic {
+                elastic_k += 1;
+            }
             // KKT test at the new point with the QP multipliers (N&W: λ_{k+1} = λ̂), which
             // saves the QP solve that would otherwise only confirm convergence.
             let kkt = self.kkt_residual();

@@ -653,6 +653,10 @@ pub fn solve_posture(
     }
 }
 
+/// Most iterations phase 1 of a cold solve spends in elastic mode before phase 2 relaxes the
+/// soft targets instead.
+pub const PHASE1_ELASTIC_ITERATIONS: usize = 30;
+
 /// Most solves of [`solve_posture`] while it adds the collision pairs a solution crossed.
 pub const MAX_PAIR_ROUNDS: usize = 6;
 
@@ -669,12 +673,21 @@ fn solve_posture_once(
     // Phase 1 solves the problem as it is, through elastic mode where the linearised
     // constraints are inconsistent (from the standing start they can be at the first step,
     // e.g. an elbow held on a plane with the hand turned: stopping there declared a reachable
-    // target unreachable), leaving it once they are consistent again. Where it ends violated,
+    // target unreachable), leaving it once they are consistent again; at most
+    // [`PHASE1_ELASTIC_ITERATIONS`] in it (an unreachable target would otherwise converge
+    // there first, in the l1 sense phase 2 improves on). Where it ends violated,
     // phase 2 relaxes the soft targets itself from the start (Euclidean distances give a
     // better closest posture than the l1 elastic mode) and keeps elastic mode for the hard
     // constraints.
-    let mut solver = SqpSolver::for_problem(&reduced, options);
+    let mut solver = SqpSolver::for_problem(
+        &reduced,
+        SqpOptions {
+            elastic_iterations: PHASE1_ELASTIC_ITERATIONS,
+            ..options
+        },
+    );
     let mut report = solver.solve(&mut reduced, &mut x, SqpStart::Cold);
+    solver.options.elastic_iterations = options.elastic_iterations;
     let mut multipliers = Multipliers::of(&solver, &reduced);
     let failed = !matches!(
         report.status,

@@ -603,6 +603,45 @@ fn unreachable_arm_target_stretches_towards_it() {
 }
 
 #[test]
+fn the_elastic_iterations_are_bounded() {
+    // The unreachable target of the test above, with at most 3 iterations in elastic mode:
+    // the solve stops there, Unreachable, with the best iterate; without the bound it goes on
+    // to the stretched arm in more.
+    let mut arm = Arm::new(8);
+    arm.neutral.fill(0.0);
+    arm.keep_out = 0.0;
+    let reach = arm.reach();
+    arm.target = [1.5 * reach, 0.0];
+    let free = {
+        let mut solver = SqpSolver::for_problem(&arm, SqpOptions::default());
+        let mut x = vec![0.3; 8];
+        solver.solve(&mut arm, &mut x, SqpStart::Cold)
+    };
+    assert_eq!(free.status, SqpStatus::Unreachable, "{free:?}");
+    let options = SqpOptions {
+        elastic_iterations: 3,
+        ..SqpOptions::default()
+    };
+    let mut solver = SqpSolver::for_problem(&arm, options);
+    let mut x = vec![0.3; 8];
+    let r = solver.solve(&mut arm, &mut x, SqpStart::Cold);
+    assert_eq!(r.status, SqpStatus::Unreachable, "{r:?}");
+    assert!(r.elastic);
+    assert!(
+        r.iterations < free.iterations,
+        "{} vs {}",
+        r.iterations,
+        free.iterations
+    );
+    assert!(x.iter().all(|v| v.is_finite()));
+    // A reachable target never enters elastic mode: the bound changes nothing.
+    arm.target = [0.5 * reach, 0.2];
+    let mut x = vec![0.3; 8];
+    let ok = solver.solve(&mut arm, &mut x, SqpStart::Cold);
+    assert_eq!(ok.status, SqpStatus::Converged, "{ok:?}");
+}
+
+#[test]
 fn inconsistent_inequalities_are_unreachable() {
     // x0 + x1 >= 3 and x0 + x1 <= 1: the closest points minimise the sum of violations (= 2).
     let mut p = Closure::new(
