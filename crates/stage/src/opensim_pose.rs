@@ -14,12 +14,47 @@ use std::path::Path;
 
 use glam::{DAffine3, DVec3};
 use muscle::wrap::WrapSurface;
-use osim::analysis::{CoordinateMotion, StaticOptimizationOptions, StaticOptimizer};
+use osim::analysis::{
+    CoordinateMotion, StaticOptimizationOptions, StaticOptimizer, static_optimization,
+};
 use osim::paths::{PathEvaluator, PathSet};
 use osim::{OsimModel, Storage};
 use skeleton::Data;
 
 use crate::error::StageError;
+use crate::opensim::StaticOptimizationRun;
+
+/// Static optimization over the loaded motion's span, owned, to run away from the pose (on a
+/// worker thread): what `mannequin muscle --osim` runs over the same file.
+#[derive(Debug, Clone)]
+pub struct MotionAnalysis {
+    model: OsimModel,
+    motion: CoordinateMotion,
+    span: (f64, f64),
+    options: StaticOptimizationOptions,
+}
+
+impl MotionAnalysis {
+    /// The span analysed (s).
+    pub fn span(&self) -> (f64, f64) {
+        self.span
+    }
+
+    /// Runs it: inverse dynamics and static optimization of every row of the span.
+    pub fn run(self) -> Result<StaticOptimizationRun, StageError> {
+        let result = static_optimization(
+            &self.model,
+            &self.motion,
+            self.span.0,
+            self.span.1,
+            self.options,
+        )?;
+        Ok(StaticOptimizationRun {
+            model: self.model,
+            result,
+        })
+    }
+}
 
 /// Where the pose's speeds and accelerations come from.
 #[derive(Debug, Clone)]
@@ -279,6 +314,21 @@ impl OsimPose {
         self.qd.copy_from_slice(qd);
         self.qdd.copy_from_slice(qdd);
         true
+    }
+
+    /// Static optimization over the loaded motion's span with the pose's physiology setting,
+    /// to run with [`MotionAnalysis::run`]; `None` without a motion or without muscles.
+    pub fn motion_analysis(&self) -> Option<MotionAnalysis> {
+        let m = self.motion.as_ref()?;
+        self.optimizer.as_ref()?;
+        Some(MotionAnalysis {
+            model: self.model.clone(),
+            motion: m.motion.clone(),
+            span: m.span,
+            options: StaticOptimizationOptions {
+                muscle_physiology: self.physiology,
+            },
+        })
     }
 
     /// Drops the motion; the pose stays, as a static state.

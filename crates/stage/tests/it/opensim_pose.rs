@@ -131,6 +131,13 @@ fn a_motion_row_gives_the_command_lines_activations() {
             assert!((x - y).abs() < 1e-12, "t = {t}: torque {x} vs {y}");
         }
     }
+    // The motion's analysis (the app's plot and its .sto files) is the command line's run.
+    let analysis = pose.motion_analysis().expect("a motion with muscles");
+    assert_eq!(analysis.span(), (0.0, 1.0));
+    let over = analysis.run().unwrap();
+    assert_eq!(over.result.times, run.result.times);
+    assert_eq!(over.result.activations, run.result.activations);
+    assert_eq!(over.result.forces, run.result.forces);
     // A coordinate set by hand leaves the motion: a static state.
     assert!(pose.set_coordinate(1, 1.0));
     assert_eq!(pose.time(), None);

@@ -38,6 +38,8 @@ pub enum Purpose {
     OpenOsim,
     /// A coordinates file for the OpenSim tab's model.
     OpenOsimMotion,
+    /// Where static optimization over the OpenSim tab's motion is saved (`.sto` prefix).
+    SaveOsimSto,
 }
 
 impl Purpose {
@@ -55,6 +57,7 @@ impl Purpose {
             Purpose::Screenshot => "Save screenshot",
             Purpose::OpenOsim => "Open OpenSim model",
             Purpose::OpenOsimMotion => "Open coordinates (.mot, .sto)",
+            Purpose::SaveOsimSto => "Save static optimization (.sto prefix)",
         }
     }
 
@@ -62,7 +65,11 @@ impl Purpose {
     pub fn saves(self) -> bool {
         matches!(
             self,
-            Purpose::SaveSceneAs | Purpose::ExportGlb | Purpose::ExportBvh | Purpose::Screenshot
+            Purpose::SaveSceneAs
+                | Purpose::ExportGlb
+                | Purpose::ExportBvh
+                | Purpose::Screenshot
+                | Purpose::SaveOsimSto
         )
     }
 
@@ -76,7 +83,7 @@ impl Purpose {
             Purpose::LoadAvatar | Purpose::AddProp => &["obj"],
             Purpose::Screenshot => &["png"],
             Purpose::OpenOsim => &["osim"],
-            Purpose::OpenOsimMotion => &["mot", "sto"],
+            Purpose::OpenOsimMotion | Purpose::SaveOsimSto => &["mot", "sto"],
         }
     }
 }

@@ -654,6 +654,13 @@ impl MannequinApp {
         self.shell.tab = Tab::OpenSim;
     }
 
+    /// Writes the OpenSim tab's static optimization over its motion as OpenSim's `.sto` files
+    /// under `prefix` (its extension dropped); an error becomes a message.
+    pub fn save_osim_storages(&mut self, prefix: &std::path::Path) {
+        let (panels, mut cx) = self.parts();
+        panels.opensim.save_storages(prefix, &mut cx);
+    }
+
     /// The OpenSim tab's state.
     pub fn opensim(&self) -> &opensim::OpenSimPanel {
         &self.panels.opensim
@@ -1066,6 +1073,7 @@ impl MannequinApp {
             Some(files::Request::Chosen(Purpose::OpenOsimMotion, p)) => {
                 self.open_osim_coordinates(&p);
             }
+            Some(files::Request::Chosen(Purpose::SaveOsimSto, p)) => self.save_osim_storages(&p),
             Some(files::Request::Chosen(Purpose::Screenshot, p)) => {
                 self.shell.screenshot_path = p.display().to_string();
                 self.shell.pending_screenshot = Some(p);

@@ -544,7 +544,7 @@ fn nice_step(x: f64) -> f64 {
 }
 
 /// The colour of the `k`-th curve of a plot (distinct on the dark theme).
-fn series_colour(k: usize) -> egui::Color32 {
+pub(super) fn series_colour(k: usize) -> egui::Color32 {
     const C: [[u8; 3]; 7] = [
         [239, 83, 80],
         [66, 165, 245],

@@ -15,10 +15,12 @@ use std::time::Instant;
 
 use eframe::egui::{self, RichText};
 use glam::Vec3;
+use stage::opensim::StaticOptimizationRun;
 use stage::opensim_pose::OsimPose;
 
 use super::Ctx;
 use super::file_dialog::Purpose;
+use super::jobs::Job;
 use crate::extract::OsimDrawing;
 
 /// Where an opened model's ground origin goes: a metre to the mannequin's right (m, world).
@@ -48,6 +50,10 @@ pub struct OpenSimPanel {
     stale: bool,
     /// Frame the model once the viewport is laid out.
     frame_pending: bool,
+    /// Static optimization over the motion, running.
+    analysis: Option<Job<StaticOptimizationRun>>,
+    /// Its result: the activation plot and the `.sto` files.
+    run: Option<StaticOptimizationRun>,
 }
 
 impl Default for OpenSimPanel {
@@ -61,6 +67,8 @@ impl Default for OpenSimPanel {
             time_s: 0.0,
             stale: false,
             frame_pending: false,
+            analysis: None,
+            run: None,
         }
     }
 }
@@ -84,7 +92,7 @@ impl OpenSimPanel {
 
     /// Whether playback plays (the app then draws frames continuously).
     pub fn animating(&self) -> bool {
-        self.playing
+        self.playing || self.analysis.is_some()
     }
 
     /// Opens the model at `path` in place of the open one and frames it; an error leaves the
@@ -113,6 +121,8 @@ impl OpenSimPanel {
                 self.pose = Some(pose);
                 self.playing = false;
                 self.time_s = 0.0;
+                self.analysis = None;
+                self.run = None;
                 self.refresh(cx);
                 self.frame(cx);
             }
@@ -136,6 +146,7 @@ impl OpenSimPanel {
                 self.playing = false;
                 cx.messages
                     .notice(format!("coordinates {} on {}", path.display(), pose.name()));
+                self.start_analysis(cx);
                 self.refresh(cx);
             }
             Err(e) => cx.report(format!("{}: {e}", path.display())),
@@ -146,7 +157,55 @@ impl OpenSimPanel {
     pub(super) fn close(&mut self, cx: &mut Ctx) {
         self.pose = None;
         self.playing = false;
+        self.analysis = None;
+        self.run = None;
         cx.overlays.opensim = None;
+    }
+
+    /// Starts static optimization over the motion on a worker thread (the last result stays
+    /// until the new one is in).
+    fn start_analysis(&mut self, cx: &mut Ctx) {
+        let Some(analysis) = self.pose.as_ref().and_then(OsimPose::motion_analysis) else {
+            self.analysis = None;
+            self.run = None;
+            return;
+        };
+        match Job::spawn("static optimization over the motion", move |_| {
+            analysis.run().map_err(|e| e.to_string())
+        }) {
+            Ok(job) => self.analysis = Some(job),
+            Err(e) => cx.report(format!("static optimization could not start: {e}")),
+        }
+    }
+
+    /// The last static optimization over the motion, once it is done.
+    pub fn motion_run(&self) -> Option<&StaticOptimizationRun> {
+        self.run.as_ref()
+    }
+
+    /// Whether static optimization over the motion is running.
+    pub fn analysing(&self) -> bool {
+        self.analysis.is_some()
+    }
+
+    /// Writes the last run's `.sto` files with OpenSim's names under `prefix`.
+    pub(super) fn save_storages(&mut self, prefix: &Path, cx: &mut Ctx) {
+        let Some(run) = &self.run else {
+            cx.report("no static optimization over a motion to save");
+            return;
+        };
+        let prefix = prefix.with_extension("");
+        match stage::opensim::write_storages(run, &prefix) {
+            Ok(files) => cx.messages.notice(format!(
+                "wrote {}",
+                files
+                    .iter()
+                    .map(|f| f.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )),
+            Err(e) => cx.report(e),
+        }
     }
 
     /// Points the camera at the model (on the next frame, once the viewport has its size).
@@ -167,8 +226,13 @@ impl OpenSimPanel {
         cx.overlays.opensim = Some(OsimDrawing::of(pose, self.offset));
     }
 
-    /// Playback, once a frame.
+    /// Playback and the analysis's result, once a frame.
     pub(super) fn update(&mut self, cx: &mut Ctx) {
+        match Job::take_finished(&mut self.analysis) {
+            Some(Ok(run)) => self.run = Some(run),
+            Some(Err(e)) => cx.report(format!("static optimization over the motion: {e}")),
+            None => {}
+        }
         if self.playing
             && let Some(pose) = &mut self.pose
             && let Some((_, t0, t1)) = pose.motion()
@@ -242,6 +306,7 @@ impl OpenSimPanel {
         let mut close = false;
         let mut frame = false;
         let mut moved = false;
+        let mut restart = false;
         ui.horizontal_wrapped(|ui| {
             if ui.button("Open model...").clicked() {
                 dialog = Some((Purpose::OpenOsim, examples_folder()));
@@ -282,6 +347,7 @@ impl OpenSimPanel {
                 cx.report(e);
             }
             self.stale = true;
+            restart = true;
         }
 
         ui.separator();
@@ -367,6 +433,33 @@ impl OpenSimPanel {
             );
         }
 
+        if pose.motion().is_some() {
+            let now = pose.time();
+            if self.analysis.is_some() {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label(RichText::new("static optimization over the motion...").small());
+                });
+            }
+            if let Some(run) = &self.run {
+                activation_plot(ui, run, now);
+                if ui
+                    .button("Save .sto...")
+                    .on_hover_text(
+                        "The activations, forces and inverse dynamics over the motion as \
+                         OpenSim's storage files (PREFIX_StaticOptimization_activation.sto, \
+                         _force.sto, PREFIX_InverseDynamics.sto)",
+                    )
+                    .clicked()
+                {
+                    let start = std::env::current_dir()
+                        .unwrap_or_default()
+                        .join(format!("{}.sto", pose.name().trim_end_matches(".osim")));
+                    dialog = Some((Purpose::SaveOsimSto, start));
+                }
+            }
+        }
+
         ui.separator();
         ui.strong("Joint torques (inverse dynamics)");
         let produced = pose.produced();
@@ -433,6 +526,9 @@ impl OpenSimPanel {
         if moved {
             self.stale = true;
         }
+        if restart {
+            self.start_analysis(cx);
+        }
         if close {
             self.close(cx);
         } else {
@@ -444,5 +540,71 @@ impl OpenSimPanel {
             }
         }
         dialog
+    }
+}
+
+/// Muscles drawn in the activation plot at most: the most active over the motion.
+const PLOTTED_MUSCLES: usize = 6;
+
+/// The activations over the motion of the muscles most active in it, with a cursor at the
+/// state shown.
+fn activation_plot(ui: &mut egui::Ui, run: &StaticOptimizationRun, now: Option<f64>) {
+    let r = &run.result;
+    let nm = r.muscles.len();
+    if nm == 0 || r.times.is_empty() {
+        return;
+    }
+    let peak = |m: usize| {
+        r.activations
+            .iter()
+            .skip(m)
+            .step_by(nm)
+            .copied()
+            .fold(0.0, f64::max)
+    };
+    let mut order: Vec<usize> = (0..nm).collect();
+    order.sort_by(|&a, &b| peak(b).total_cmp(&peak(a)));
+    order.truncate(PLOTTED_MUSCLES);
+    let (t0, t1) = (r.times[0], r.times[r.times.len() - 1]);
+    egui_plot::Plot::new("opensim activations")
+        .height(150.0)
+        .x_axis_label("time (s)")
+        .y_axis_label("activation")
+        .x_grid_spacer(super::motion::labelled_grid())
+        .y_grid_spacer(super::motion::labelled_grid())
+        .x_axis_formatter(super::motion::axis_number)
+        .y_axis_formatter(super::motion::axis_number)
+        .include_x(t0)
+        .include_x(t1)
+        .include_y(0.0)
+        .allow_scroll(false)
+        .legend(egui_plot::Legend::default())
+        .show(ui, |plot| {
+            for (k, &m) in order.iter().enumerate() {
+                let points: Vec<[f64; 2]> = r
+                    .times
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(row, &t)| Some([t, *r.activations.get(row * nm + m)?]))
+                    .collect();
+                plot.line(
+                    egui_plot::Line::new(r.muscles[m].as_str(), points)
+                        .color(super::motion::series_colour(k))
+                        .width(1.6),
+                );
+            }
+            if let Some(t) = now {
+                plot.vline(egui_plot::VLine::new("now", t).color(egui::Color32::from_gray(200)));
+            }
+        });
+    if !r.infeasible_rows.is_empty() {
+        ui.colored_label(
+            egui::Color32::from_rgb(230, 120, 80),
+            format!(
+                "{} of {} rows: the muscles cannot carry the torques",
+                r.infeasible_rows.len(),
+                r.times.len()
+            ),
+        );
     }
 }

@@ -126,6 +126,41 @@ fn an_opensim_model_opens_poses_and_plays_its_motion() {
     let t0 = pose.time().expect("a motion row");
     assert!(t0.abs() < 1e-6, "{t0}");
     let first = pose.q().to_vec();
+    // Static optimization over the motion runs on a worker thread; its activations are
+    // plotted and saved as OpenSim's storage files.
+    let started = std::time::Instant::now();
+    while h.state().opensim().analysing() && started.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
+    let run = h
+        .state()
+        .opensim()
+        .motion_run()
+        .expect("the analysis finished");
+    assert!(
+        run.result.times.len() > 100,
+        "{} rows",
+        run.result.times.len()
+    );
+    assert!(run.result.infeasible_rows.is_empty());
+    let rows = run.result.times.len();
+    let dir = std::env::temp_dir().join(format!("mannequin-ui-opensim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    h.state_mut().save_osim_storages(&dir.join("arm26.sto"));
+    let activations = dir.join("arm26_StaticOptimization_activation.sto");
+    let text = std::fs::read_to_string(&activations).expect("written");
+    let body = text
+        .split("endheader")
+        .nth(1)
+        .expect("an OpenSim storage header");
+    let mut lines = body.lines().filter(|l| !l.trim().is_empty());
+    let labels = lines.next().expect("labels");
+    assert!(
+        labels.starts_with("time") && labels.contains("BRA"),
+        "{labels}"
+    );
+    assert_eq!(lines.count(), rows);
     h.get_by_label("Play").click_accesskit();
     std::thread::sleep(std::time::Duration::from_millis(120));
     h.run_steps(3);
