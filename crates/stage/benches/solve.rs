@@ -1,5 +1,7 @@
-//! The engine's cold solve of a shipped scene, as every face runs it (`Session::headless` then
-//! `Session::solve_cold`, analyses included), and one case of the workstation study: the Rust
+//! The engine's cold solve of every shipped posture scene and of a target inside the table, as
+//! every face runs it (`Session::headless` then
+//! `Session::solve_cold`, analyses included), an imported OpenSim model's update as the app's
+//! OpenSim tab runs it, and one case of the workstation study: the Rust
 //! side of the call-overhead comparison of `crates/python/bench/bench_study.py`.
 //!
 //! Run with `cargo bench -p stage --bench solve`.
@@ -62,6 +64,21 @@ fn bench_solve(c: &mut Criterion) {
             },
         );
     }
+    // The app's OpenSim tab, once per change: forward kinematics, every path and static
+    // optimization with muscle physiology at a motion's row.
+    let data = root.join("data/opensim");
+    let mut pose = stage::opensim_pose::OsimPose::open(&data.join("arm26.osim")).expect("arm26");
+    pose.set_physiology(true).expect("physiology");
+    pose.load_motion(&data.join("arm26_InverseKinematics.mot"), Some(6.0))
+        .expect("motion");
+    let mut k = 0;
+    c.bench_function("opensim pose update arm26 (a motion row, physiology)", |b| {
+        b.iter(|| {
+            k = (k + 1) % 100;
+            pose.set_time(0.01 * k as f64);
+            black_box(pose.update().expect("update"));
+        })
+    });
     let spec = StudySpec::load(&root.join("examples/workstation/study.json")).expect("spec");
     let study = Study::new(spec).expect("study");
     let mut case = 0;
