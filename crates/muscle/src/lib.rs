@@ -16,12 +16,14 @@ pub mod geometry;
 pub mod hill;
 #[cfg(feature = "fem")]
 pub mod nurbs;
+pub mod path;
 pub mod posture;
 pub mod static_opt;
 pub mod wrap;
 
 pub use error::MuscleError;
 pub use geometry::{MomentArms, Muscle, MuscleSet, PathPoint, Side};
+pub use path::{CubicSpline, MovingPoint, MusclePath};
 pub use posture::PostureActivations;
 pub use static_opt::{
     ActivationProblem, ActivationResult, ActivationSolver, ActivationStatus, SPECIFIC_TENSION_PA,

@@ -57,6 +57,7 @@ impl PostureActivations {
                 .iter()
                 .map(|p| p.joint)
                 .chain(set.wraps.iter().map(|w| w.joint))
+                .chain(set.moving.iter().map(|mp| mp.dof))
                 .chain(dofs.iter().copied()),
         )?;
         let capacity_n = set.muscles.iter().map(|m| m.fmax_n).collect();
