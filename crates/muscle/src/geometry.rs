@@ -304,7 +304,9 @@ fn wrap_shape(w: &AssetWrap, scale: f64) -> Result<WrapShape, MuscleError> {
         }
         ("ellipsoid", Some([a, b, c])) if w.radius_m.is_none() && w.length_m.is_none() => {
             match (positive(Some(a)), positive(Some(b)), positive(Some(c))) {
-                (Some(a), Some(b), Some(c)) => Some(WrapShape::Ellipsoid {
+                // The plane section of least length, whose gradient keeps r = -dL/dq exact
+                // (OpenSim's hybrid plane would not).
+                (Some(a), Some(b), Some(c)) => Some(WrapShape::EllipsoidSection {
                     radii: DVec3::new(a, b, c),
                 }),
                 _ => None,
@@ -875,13 +877,20 @@ impl MomentArms {
         }
         let mut g = [DVec3::ZERO; crate::path::MAX_ANCHORS];
         let mut slot = [0u8; crate::path::MAX_ANCHORS];
+        let mut extra = [(DVec3::ZERO, 0, DVec3::ZERO); 2 * MAX_WRAPS];
+        let mut extra_slot = [0u8; 2 * MAX_WRAPS];
         for b in &self.built {
             let i = b.muscle as usize;
             let path = set.path_at(data, i);
-            path.unit_forces(&mut g);
+            let extras = path.unit_forces(&mut g, &mut extra);
             let anchors = path.anchors();
+            let slot_of =
+                |joint: usize| b.frames.iter().position(|&f| f == joint).unwrap_or(0) as u8;
             for (s, a) in slot.iter_mut().zip(anchors) {
-                *s = b.frames.iter().position(|&f| f == a.joint).unwrap_or(0) as u8;
+                *s = slot_of(a.joint);
+            }
+            for (s, e) in extra_slot.iter_mut().zip(&extra[..extras]) {
+                *s = slot_of(e.1);
             }
             for &(row, mask) in &b.rows {
                 let (row, j) = (row as usize, self.dofs[row as usize] as u32);
@@ -892,6 +901,11 @@ impl MomentArms {
                     }
                     if a.driver == j {
                         dl += ga.dot(a.dp_dtheta);
+                    }
+                }
+                for (e, s) in extra[..extras].iter().zip(&extra_slot) {
+                    if mask & (1 << s) != 0 {
+                        dl += e.2.dot(dp(row, e.0));
                     }
                 }
                 self.moment_arms_m[row * n + i] = -dl;

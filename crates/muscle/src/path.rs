@@ -141,6 +141,10 @@ pub struct Anchor {
     pub driver: u32,
     /// See [`Anchor::driver`].
     pub dp_dtheta: DVec3,
+    /// On a first tangent point of a surface that gives its wrapped length's gradient
+    /// ([`crate::wrap::Wrap::gradient`]): that gradient with respect to the anchors before
+    /// and after the wrap, in the world.
+    pub gradient: Option<[DVec3; 2]>,
 }
 
 const EMPTY: Anchor = Anchor {
@@ -152,6 +156,7 @@ const EMPTY: Anchor = Anchor {
     surface_m: 0.0,
     driver: NONE,
     dp_dtheta: DVec3::ZERO,
+    gradient: None,
 };
 
 /// A muscle's path at a posture: its anchors in order (a fixed buffer, no allocation).
@@ -205,23 +210,52 @@ impl MusclePath {
         self.anchors().iter().any(|a| a.wrap == wrap as u32)
     }
 
-    /// The unit "force" `g_a = u_in - u_out` on each anchor, into `out` (the first
-    /// `anchors().len()` entries): `dL = sum_a g_a . dp_a` with tangent points held on their
-    /// surfaces.
-    pub fn unit_forces(&self, out: &mut [DVec3; MAX_ANCHORS]) {
-        out[..self.len].fill(DVec3::ZERO);
-        for k in 0..self.len.saturating_sub(1) {
-            if self.on_surface(k) {
+    /// The unit "force" `g_a` on each anchor, into `forces` (the first `anchors().len()`
+    /// entries), such that `dL = sum_a g_a . dp_a` with every anchor moving with its frame:
+    /// `u_in - u_out` (the unit vectors of the straight pieces before and after it; tangent
+    /// points held on their surfaces). Over a surface that gives its length's gradient, the
+    /// anchors before and after it take that gradient instead, and the surface's frame takes
+    /// the opposite at their places: those terms go to `extra` as (world point, joint,
+    /// force); returns how many.
+    pub fn unit_forces(
+        &self,
+        forces: &mut [DVec3; MAX_ANCHORS],
+        extra: &mut [(DVec3, usize, DVec3); 2 * MAX_WRAPS],
+    ) -> usize {
+        let n = self.len;
+        forces[..n].fill(DVec3::ZERO);
+        let graded = |k: usize| self.anchors[k].side == 1 && self.anchors[k].gradient.is_some();
+        for k in 0..n.saturating_sub(1) {
+            if self.on_surface(k)
+                || graded(k + 1)
+                || (k >= 1 && self.on_surface(k - 1) && graded(k - 1))
+            {
                 continue;
             }
             let d = self.anchors[k + 1].p - self.anchors[k].p;
             let l = d.length();
             if l > 0.0 {
                 let u = d / l;
-                out[k] -= u;
-                out[k + 1] += u;
+                forces[k] -= u;
+                forces[k + 1] += u;
             }
         }
+        let mut count = 0;
+        for k in 1..n.saturating_sub(2) {
+            let (Some([g1, g2]), true) = (self.anchors[k].gradient, self.on_surface(k)) else {
+                continue;
+            };
+            if self.anchors[k].side != 1 || count + 2 > extra.len() {
+                continue;
+            }
+            let joint = self.anchors[k].joint;
+            forces[k - 1] += g1;
+            forces[k + 2] += g2;
+            extra[count] = (self.anchors[k - 1].p, joint, -g1);
+            extra[count + 1] = (self.anchors[k + 2].p, joint, -g2);
+            count += 2;
+        }
+        count
     }
 
     fn insert(&mut self, at: usize, a: Anchor) -> bool {
@@ -322,8 +356,12 @@ impl MuscleSet {
                         ..EMPTY
                     };
                     if out.len + 2 <= MAX_ANCHORS {
+                        let mut t1 = t(wr.t1, 1, wr.surface_length);
+                        t1.gradient = wr
+                            .gradient
+                            .map(|g| g.map(|v| world_from_surface.transform_vector3(v)));
                         out.insert(k + 1, t(wr.t2, 2, 0.0));
-                        out.insert(k + 1, t(wr.t1, 1, wr.surface_length));
+                        out.insert(k + 1, t1);
                     }
                 }
             }

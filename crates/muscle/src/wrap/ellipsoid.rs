@@ -730,6 +730,7 @@ pub(super) fn wrap(p1: DVec3, p2: DVec3, radii: DVec3, quadrant: Quadrant) -> Op
         t1: point(start) / f,
         t2: point(start + sweep) / f,
         surface_length: (s * h / 3.0).abs() / f,
+        gradient: None,
     })
 }
 

@@ -14,7 +14,12 @@
 //!   (through `p1`, `p2` and a point of the surface set by its "hybrid" method, as the
 //!   private `ellipsoid` module describes), with exact tangent points in that plane: a plane-section approximation
 //!   of the geodesic, kept so that imported OpenSim models produce OpenSim's paths. Only a
-//!   segment that pierces an ellipsoid wraps it.
+//!   segment that pierces an ellipsoid wraps it;
+//! - ellipsoid section ([`WrapShape::EllipsoidSection`]): the section by the plane through
+//!   `p1`, `p2` whose path is shortest (the private `section` module), with the exact gradient
+//!   of the wrapped length ([`Wrap::gradient`]); our own muscle sets use it, so that their
+//!   moment arms are `-dL/dq` (OpenSim's hybrid plane turns with the end points in a way
+//!   the tangent points do not carry).
 //!
 //! Quadrants: `All`, or a half-space `+x`, `-x`, `+y`, `-y`, `+z`, `-z` of the surface frame on
 //! which the wrapped path must lie. With `All` a segment that misses the surface does not
@@ -24,12 +29,16 @@
 //! The length's derivative with respect to the points follows from the envelope theorem: for
 //! the shortest path, moving `p1` changes the length by `-u1 . dp1`, with `u1` the unit
 //! vector from `p1` to `t1`, as if `t1` were fixed on the surface. Callers that need moment
-//! arms move `t1`, `t2` with the surface's body.
+//! arms move `t1`, `t2` with the surface's body. The ellipsoid's plane sections are not
+//! shortest paths on the surface: [`WrapShape::EllipsoidSection`] gives the length's gradient
+//! itself, and OpenSim's hybrid ellipsoid has none (its moment arms, OpenSim's too, hold the
+//! tangent points and differ from `-dL/dq` by the plane's turn).
 
 // Comparisons are written negated where NaN must take the rejecting branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod ellipsoid;
+mod section;
 
 use glam::{DVec2, DVec3};
 
@@ -48,8 +57,14 @@ pub enum WrapShape {
         /// Radius (m).
         radius: f64,
     },
-    /// Ellipsoid with these semi-axes along x, y and z.
+    /// Ellipsoid with these semi-axes along x, y and z, wrapped in OpenSim's "hybrid" plane.
     Ellipsoid {
+        /// Semi-axes (m).
+        radii: DVec3,
+    },
+    /// Ellipsoid with these semi-axes along x, y and z, wrapped in the plane section of least
+    /// length through the two points, with the length's exact gradient.
+    EllipsoidSection {
         /// Semi-axes (m).
         radii: DVec3,
     },
@@ -115,6 +130,10 @@ pub struct Wrap {
     pub t2: DVec3,
     /// Length of the curve on the surface from `t1` to `t2` (m).
     pub surface_length: f64,
+    /// The gradient of the whole wrapped length `p1 - t1 ~ t2 - p2` with respect to `p1` and
+    /// `p2` (surface frame), where it is not that of the tangent points held on the surface
+    /// (`None`: it is, `-u1` and `u2`, the envelope theorem of a shortest path).
+    pub gradient: Option<[DVec3; 2]>,
 }
 
 impl Wrap {
@@ -225,6 +244,7 @@ impl WrapSurface {
             WrapShape::Cylinder { radius, length } => self.wrap_cylinder(p1, p2, radius, length),
             WrapShape::Sphere { radius } => self.wrap_sphere(p1, p2, radius),
             WrapShape::Ellipsoid { radii } => self.wrap_ellipsoid(p1, p2, radii),
+            WrapShape::EllipsoidSection { radii } => section::wrap(p1, p2, radii, self.quadrant),
         }
     }
 
@@ -261,6 +281,7 @@ impl WrapSurface {
                     t1,
                     t2,
                     surface_length: (arc * arc + (z2 - z1) * (z2 - z1)).sqrt(),
+                    gradient: None,
                 },
                 m,
             )
@@ -318,6 +339,7 @@ impl WrapSurface {
                     t1: point(start),
                     t2: point(start + sweep),
                     surface_length: radius * sweep.abs(),
+                    gradient: None,
                 },
                 point(start + 0.5 * sweep),
             )
