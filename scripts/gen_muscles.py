@@ -25,8 +25,7 @@ left side. Frame conventions of the sources:
   their points are turned about the proximal joint by the rotation that takes the source's
   joint-to-joint axis onto ours.
 * Conditional path points are kept when active at the source's zero coordinates; moving path
-  points are fixed at their value at zero (the path is then piecewise straight with fixed via
-  points, so the tendon-excursion identity holds exactly).
+  points are fixed at their value at zero, except the quadriceps' (below).
 * Wrap surfaces: arm26's elbow cylinder TRI (on the humerus), over which the three triceps heads
   and brachialis wrap, read from data/opensim/arm26.osim (opensim-core's copy of the same
   model): centre, axis and reference x axis mapped like humerus points and directions; its
@@ -34,9 +33,38 @@ left side. Frame conventions of the sources:
   ours hold brachialis to the cylinder's anterior half (+x) and the triceps to its posterior
   half (-x), where the muscles pass the elbow: our elbow axis is not arm26's, and at full
   extension brachialis's insertion lies 4 mm behind the cylinder's axis, where "all" would
-  send the shorter path round the back and make brachialis an extensor. The shoulder's
-  ellipsoids and the glenoid cylinder are not transferred (our shoulder girdle differs from
-  arm26's fixed base).
+  send the shorter path round the back and make brachialis an extensor. arm26's shoulder
+  ellipsoids and glenoid cylinder are not transferred (our shoulder lines are DAS4's, below).
+* Knee: two choices, both keeping r = -dL/dq exact (the muscle crate differentiates moving
+  points and wraps exactly).
+  - Quadriceps (rect_fem, vas_med, vas_int, vas_lat): gait2392 models the patella by moving
+    the insertion on the tibia with knee_angle_r (MovingPathPoint splines) and by a knee that
+    translates the tibia (the femoral rollback, translation splines of knee_r). The insertion is
+    a moving point of ours: its place relative to the femur is gait2392's, p(a) + Rz(a)^T
+    (T(a) - T(0)) in the tibia's axes (our knee is a hinge about T(0)), splined again over
+    -120..+10 deg (moving_gait; data/osim_joint_translations.csv from
+    scripts/osim_knee_shoulder_tables.py). gait2392's femoral via points of deep flexion
+    (conditional points active beyond 69-110 deg, which would make the length jump) are replaced
+    by Rajagopal2016's cylinder KnExt_at_fem_r over which its quadriceps wrap, placed from the
+    knee centre (Rajagopal2016 and gait2392 share the femur's axes and origin; the knee centres
+    differ by 12 mm). This keeps gait2392's moment arms, which the choice of Rajagopal2016's
+    whole quadriceps would not: those insert on a patella body coupled to the knee.
+  - Gastrocnemius (med_gas, lat_gas): gait2392's via point behind the condyles is a
+    conditional point (active over 0-45 deg of flexion); Rajagopal2016's path (origins on the
+    femur, insertion on the calcaneus) wraps its shank cylinder GasMed/GasLat_at_shank_r and
+    then the condylar cylinder Gastroc_at_condyles_r (that order, its PathWrapSet's; quadrants
+    as in Rajagopal2016). Our gastrocnemius lines take that path and those surfaces (femur and
+    tibia points placed from Rajagopal2016's knee centre, its calcaneus as gait2392's) with
+    gait2392's muscle parameters.
+* Shoulder wraps (DAS4, data/osim_wrap_objects.csv): the humeral-head spheres 'deltoid'
+  (scapular and clavicular deltoid) and 'inf_sup_sub' (supraspinatus, subscapularis), the
+  humerus cylinders infra_cyl (infraspinatus, quadrant -x), ter_min_cyl (teres minor, -x) and
+  ter_lat_pec (teres major, latissimus dorsi, both parts of pectoralis major), mapped like
+  humerus points and directions and carried by our upper arm; the thorax ellipsoid serr_ant
+  (serratus anterior, hybrid method) mapped like thorax points and carried by our thorax. DAS4's
+  scapula has no DOF of its own here (its points move with our clavicle DOF) and none of the
+  transferred surfaces is on it. Coracobrachialis, trapezius, rhomboids, levator scapulae and
+  pectoralis minor have no wrap in DAS4 and stay straight.
 * Shoulder girdle (DAS4): the clavicle and scapula frames are placed in DAS4's thorax by the
   model's own joints (data/osim_joint_frames.csv: the sternoclavicular joint sc1-sc3 in the
   thorax, the acromioclavicular joint ac1-ac3 in the clavicle, the glenohumeral centre gh1 in
@@ -46,9 +74,8 @@ left side. Frame conventions of the sources:
   keep DAS4's geometry from the incisura jugularis (our 'sternum' point); the clavicular
   deltoid and pectoralis keep it from the glenohumeral centre (our shoulder joint centre),
   like the scapulohumeral elements: each line keeps its DAS4 length and direction at q = 0.
-  Their girdle points move with our clavicle DOF. The lines are straight (DAS4's humeral-head
-  and thorax wrap surfaces are not transferred), so with the arm hanging the clavicular
-  deltoid passes close to the shoulder's flexion axis (moment arms -2 to 7 mm).
+  Their girdle points move with our clavicle DOF. With the arm hanging the clavicular deltoid
+  passes close to the shoulder's flexion axis (moment arms -2 to 7 mm).
 * Back and abdomen (gait2392 ercspn, intobl, extobl): gait2392's torso frame has its origin
   at the lumbar joint ('back', in the pelvis at BACK_IN_PELVIS) and the pelvis's axes at zero
   lumbar angles, so a torso point is BACK_IN_PELVIS + p in the pelvis and is placed from the
@@ -378,6 +405,122 @@ def point(r):
     return (float(r["x_m"]), float(r["y_m"]), float(r["z_m"]))
 
 
+def fmm_spline(x, y):
+    """Coefficients (b, c, d) of the cubic spline through (x, y) with Forsythe, Malcolm and
+    Moler's end conditions (their `spline`; OpenSim's SimmSpline): y_i + b_i t + c_i t^2 + d_i t^3
+    on [x_i, x_i+1). Two knots give the straight line."""
+    n = len(x)
+    b, c, d = [0.0] * n, [0.0] * n, [0.0] * n
+    if n == 2:
+        b[0] = b[1] = (y[1] - y[0]) / (x[1] - x[0])
+        return b, c, d
+    if n < 4:
+        raise ValueError("three-knot splines are not used here")
+    nm1 = n - 1
+    d[0] = x[1] - x[0]
+    c[1] = (y[1] - y[0]) / d[0]
+    for i in range(1, nm1):
+        d[i] = x[i + 1] - x[i]
+        b[i] = 2.0 * (d[i - 1] + d[i])
+        c[i + 1] = (y[i + 1] - y[i]) / d[i]
+        c[i] = c[i + 1] - c[i]
+    b[0], b[nm1] = -d[0], -d[n - 2]
+    c[0] = c[2] / (x[3] - x[1]) - c[1] / (x[2] - x[0])
+    c[nm1] = c[n - 2] / (x[nm1] - x[n - 3]) - c[n - 3] / (x[n - 2] - x[n - 4])
+    c[0] = c[0] * d[0] * d[0] / (x[3] - x[0])
+    c[nm1] = -c[nm1] * d[n - 2] * d[n - 2] / (x[nm1] - x[n - 4])
+    for i in range(1, n):
+        t = d[i - 1] / b[i - 1]
+        b[i] -= t * d[i - 1]
+        c[i] -= t * c[i - 1]
+    c[nm1] /= b[nm1]
+    for i in range(nm1 - 1, -1, -1):
+        c[i] = (c[i] - d[i] * c[i + 1]) / b[i]
+    b[nm1] = (y[nm1] - y[n - 2]) / d[n - 2] + d[n - 2] * (c[n - 2] + 2.0 * c[nm1])
+    for i in range(nm1):
+        b[i] = (y[i + 1] - y[i]) / d[i] - d[i] * (c[i + 1] + 2.0 * c[i])
+        d[i] = (c[i + 1] - c[i]) / d[i]
+        c[i] *= 3.0
+    c[nm1] *= 3.0
+    d[nm1] = d[n - 2]
+    return b, c, d
+
+
+def moving_functions(note):
+    """{'x': (q, v), 'y': ..., 'z': ...} of a moving point's note (its knot lists)."""
+    out = {}
+    for part in note[note.index("x(q)"):].split("|"):
+        axis = part.strip()[0]
+        qs = [float(v) for v in part.split("q=[")[1].split("]")[0].split()]
+        vs = [float(v) for v in part.split("-> ")[1].split("=[")[1].split("]")[0].split()]
+        out[axis] = (qs, vs)
+    return out
+
+
+def spline_value(x, y, coefficients, t):
+    """Value at t (within the knots) of the spline fmm_spline(x, y) = coefficients."""
+    b, c, d = coefficients
+    k = max(i for i in range(len(x)) if x[i] <= t) if t > x[0] else 0
+    k = min(k, len(x) - 2)
+    h = t - x[k]
+    return y[k] + h * (b[k] + h * (c[k] + h * d[k]))
+
+
+def knee_translation():
+    """gait2392's tibia origin in its femur as a function of knee_angle_r: (x(a), y(a)) from
+    data/osim_joint_translations.csv (SimmSplines; z stays 0)."""
+    fs = {}
+    for r in rows("osim_joint_translations.csv"):
+        if (r["model"], r["joint"], r["coordinate"]) != ("gait2392", "knee_r", "knee_angle_r"):
+            continue
+        x = [float(v) for v in r["x"].split()]
+        y = [float(v) for v in r["y"].split()]
+        fs[r["axis"]] = (x, y, fmm_spline(x, y))
+    fx, fy = fs["1 0 0"], fs["0 1 0"]
+    return lambda a: (spline_value(fx[0], fx[1], fx[2], a), spline_value(fy[0], fy[1], fy[2], a), 0.0)
+
+
+# The knots of our quadriceps insertions' splines: knee_angle_r from -120 deg (gait2392's
+# flexion limit; ours is 140, beyond which the points stay put) to +10 deg (its extension
+# limit, so that our straight knee lies inside), every 2.5 deg.
+KNEE_KNOTS = [round(math.radians(-120.0 + 2.5 * k), 9) for k in range(53)]
+
+
+def moving_gait(r):
+    """A gait2392 tibia moving point (the quadriceps' insertion: the patellar ligament's, where
+    gait2392 moves the point instead of modelling the patella) as the asset's moving offsets.
+
+    gait2392's knee also translates the tibia (its origin at T(a) in the femur, the femoral
+    rollback: 12 mm lower at 70 deg of flexion), and our knee is a hinge about T(0), so the
+    point in our shank is p(a) + Rz(a)^T (T(a) - T(0)) in the tibia's axes: where gait2392 puts
+    it relative to the femur. That function is sampled at KNEE_KNOTS and splined (FMM) again,
+    each of our axes (x, -z, y) of the tibia's; an axis that is constant stays a constant
+    offset (null). The coordinate is knee_angle_r = -(our knee flexion)."""
+    if not r["note"].startswith("moving point, function of knee_angle_r") or r["body_frame"] != "tibia_r":
+        raise ValueError(r["note"][:60])
+    f = {k: (q, v, fmm_spline(q, v)) for k, (q, v) in moving_functions(r["note"]).items()}
+    translation = knee_translation()
+    t0 = translation(0.0)
+
+    def in_tibia(a):
+        p = tuple(spline_value(*f[k], a) for k in "xyz")
+        dt = sub(translation(a), t0)
+        c, s_ = math.cos(a), math.sin(a)
+        # Rz(a)^T dt
+        return add(p, (c * dt[0] + s_ * dt[1], -s_ * dt[0] + c * dt[1], dt[2]))
+
+    samples = [osim(in_tibia(a)) for a in KNEE_KNOTS]
+    out = []
+    for axis in range(3):
+        vs = [round(p[axis], 9) for p in samples]
+        if all(v == vs[0] for v in vs):
+            out.append(None)
+            continue
+        b, c, d = fmm_spline(KNEE_KNOTS, vs)
+        out.append({"x": KNEE_KNOTS, "y": vs, "b": b, "c": c, "d": d})
+    return {"dof": "{s}_knee_flexion", "source_per_rad": -1.0, "offset_m": out}
+
+
 def map_gait(body, p):
     if body == "pelvis":
         return "pelvis", osim(sub(p, HIP_IN_PELVIS))
@@ -446,6 +589,7 @@ def arm26_wraps():
             rng = [int(v) for v in pw.find("range").text.split()]
             out.setdefault(m.get("name"), []).append({
                 "name": pw.find("wrap_object").text.strip(),
+                "shape": "cylinder",
                 "attachment": att,
                 "offset_m": [round(v, 6) for v in centre],
                 "axis": [round(v, 6) for v in rot(R_UPPER_ARM, osim(column(2)))],
@@ -458,6 +602,73 @@ def arm26_wraps():
                 "range": rng,
             })
     return out
+
+
+# Rajagopal2016's knee centre in its femur and in its tibia (walker_knee_r's parent and child
+# offset frames, of equal orientation): its femur and tibia frames have gait2392's axes, so its
+# condylar and shank surfaces and its gastrocnemius origins are placed from the knee centre: a
+# femur point t is KNEE_IN_FEMUR + (t - KNEE_IN_FEMUR_RAJAGOPAL) in gait2392's femur, a tibia
+# point t - KNEE_IN_TIBIA_RAJAGOPAL in gait2392's tibia (origin at the knee centre).
+KNEE_IN_FEMUR_RAJAGOPAL = (-0.00809, -0.40796, -0.00275)
+KNEE_IN_TIBIA_RAJAGOPAL = (-0.00808954, -0.0035348, -0.00148474)
+# Rajagopal2016's knee lines and the gait2392 lines of ours that take their surfaces.
+RAJAGOPAL_TO_GAIT = {"recfem_r": "rect_fem_r", "vasmed_r": "vas_med_r", "vasint_r": "vas_int_r",
+                     "vaslat_r": "vas_lat_r", "gasmed_r": "med_gas_r", "gaslat_r": "lat_gas_r"}
+GASTROCNEMIUS = {"med_gas_r": "gasmed_r", "lat_gas_r": "gaslat_r"}
+SHAPES = {"WrapCylinder": "cylinder", "WrapSphere": "sphere", "WrapEllipsoid": "ellipsoid"}
+
+
+def map_rajagopal(body, p):
+    if body == "femur_r":
+        return map_gait("femur_r", add(KNEE_IN_FEMUR, sub(p, KNEE_IN_FEMUR_RAJAGOPAL)))
+    if body == "tibia_r":
+        return map_gait("tibia_r", sub(p, KNEE_IN_TIBIA_RAJAGOPAL))
+    if body == "calcn_r":
+        return map_gait("calcn_r", p)
+    raise ValueError(body)
+
+
+def transferred_wraps():
+    """{(source model, muscle): [wrap dict]} for the surfaces of data/osim_wrap_objects.csv:
+    Rajagopal2016's femoral condyles and shank cylinders for gait2392's knee lines, DAS4's
+    humeral head, humerus and thorax surfaces for its shoulder lines, each muscle's in the
+    order of the source's PathWrapSet (see the module docstring)."""
+    out = {}
+    for w in rows("osim_wrap_objects.csv"):
+        if w["active"] != "true":
+            raise ValueError(w["wrap"])
+        r = body_fixed_xyz([float(v) for v in w["rotation_rad"].split()])
+        column = lambda j: tuple(r[i][j] for i in range(3))
+        t = tuple(float(v) for v in w["translation_m"].split())
+        if w["model"] == "rajagopal2016":
+            att, centre = map_rajagopal(w["body"], t)
+            linear = osim
+            model, rename = "gait2392", RAJAGOPAL_TO_GAIT
+        elif w["model"] == "das4" and w["body"] in ("thorax", "humerus_r"):
+            att, centre = map_das(w["body"], t)
+            linear = das if w["body"] == "thorax" else (lambda v: rot(R_UPPER_ARM, das(v)))
+            model, rename = "das4", None
+        else:
+            raise ValueError(f"{w['model']} {w['body']}")
+        sizes = [float(v) for v in w["size_m"].split()]
+        shape = SHAPES[w["type"]]
+        entry = {"name": w["wrap"], "shape": shape, "attachment": att,
+                 "offset_m": [round(v, 6) for v in centre],
+                 "axis": [round(v, 6) for v in linear(column(2))],
+                 "x_axis": [round(v, 6) for v in linear(column(0))]}
+        if shape == "ellipsoid":
+            entry["radii_m"] = sizes
+        else:
+            entry["radius_m"] = sizes[0]
+        if shape == "cylinder":
+            entry["length_m"] = float(w["length_m"])
+        entry["quadrant"] = w["quadrant"]
+        for u in w["used_by"].split(";"):
+            name, rest = u.split("[")
+            rng, order = rest.split("]@")
+            name = rename[name] if rename else name
+            out.setdefault((model, name), []).append((int(order), dict(entry, range=[int(v) for v in rng.split()])))
+    return {k: [e for _, e in sorted(v, key=lambda oe: oe[0])] for k, v in out.items()}
 
 
 def map_das(body, p):
@@ -525,16 +736,25 @@ def main():
     out = []
 
     wraps = arm26_wraps()
+    transferred = transferred_wraps()
 
     def emit(model, name, group, mapper):
         m = muscles[(model, name)]
         pts = sorted(points[(model, name)], key=lambda r: int(r["point_index"]))
         path = []
+        own_wraps = wraps.get(name, []) if model == "arm26" else transferred.get((model, name), [])
+        if model == "gait2392" and name in GASTROCNEMIUS:
+            # Rajagopal2016's path, whose surfaces it wraps (see the module docstring).
+            pts = sorted(points[("rajagopal2016", GASTROCNEMIUS[name])], key=lambda r: int(r["point_index"]))
+            mapper = lambda b, p, _l: map_rajagopal(b, p)
         for k, r in enumerate(pts):
             if r["point_type"] == "ConditionalPathPoint" and not active_at_zero(r["note"]):
                 continue
             att, off = mapper(r["body_frame"], point(r), k == len(pts) - 1)
-            path.append({"attachment": att, "offset_m": [round(v, 6) for v in off]})
+            entry = {"attachment": att, "offset_m": [round(v, 6) for v in off]}
+            if model == "gait2392" and r["point_type"] == "MovingPathPoint":
+                entry["moving"] = moving_gait(r)
+            path.append(entry)
         fmax = float(m["max_isometric_force_N"])
         out.append({
             "name": name.removesuffix("_r"),
@@ -545,7 +765,7 @@ def main():
             "tendon_slack_length_m": float(m["tendon_slack_length_m"]),
             "pennation_rad": float(m["pennation_at_optimal_rad"]),
             "path": path,
-            **({"wraps": wraps[name]} if model == "arm26" and name in wraps else {}),
+            **({"wraps": own_wraps} if own_wraps else {}),
         })
 
     for name in LEG:
@@ -579,7 +799,8 @@ def main():
             "Joint centres in the source bodies: gait2392 hip, knee (at 0 deg), ankle, subtalar and mtp locations; arm26 shoulder (in the base frame) and elbow; MoBL-ARMS radius-in-ulna, wrist and hand offsets (see scripts/gen_muscles.py).",
             "DAS4 gives no glenohumeral position in its scapula frame: the humerus pose there (rotation vector w, offset t) was fitted to the lengths of the %d scapulohumeral elements (l_opt cos(pennation) + l_ts with the arm hanging): w = (%.4f, %.4f, %.4f) rad, t = (%.4f, %.4f, %.4f) m, rms length error %.4f m. Scapula points move with our clavicle DOF." % (GH_FIT[3], *GH_FIT[0], *GH_FIT[1], GH_FIT[2]),
             "DAS4 thorax points are placed from our 'sternum' point (DAS4's thorax origin is the incisura jugularis) and scaled by the upper-arm length ratio (the tables give no thorax size).",
-            "Conditional path points are kept when active at the source's zero coordinates and moving points are fixed at their value there. Paths are piecewise straight through fixed points, except over a wrap surface: arm26's elbow cylinder TRI (from opensim-core's arm26.osim, data/opensim), over which the triceps and brachialis wrap as a helix, the shortest path; r = -dL/dq stays exact. The shoulder ellipsoids are not transferred.",
+            "Conditional path points are kept when active at the source's zero coordinates and moving points are fixed at their value there, except the quadriceps' insertions. Paths are piecewise straight through fixed points, except over wrap surfaces (each muscle's obstacle set, in order; r = -dL/dq stays exact): arm26's elbow cylinder TRI (from opensim-core's arm26.osim, data/opensim) for the triceps and brachialis; DAS4's humeral-head spheres, humerus cylinders and thorax ellipsoid for its deltoids, rotator cuff, teres, latissimus, pectoralis major and serratus anterior; Rajagopal2016's femoral cylinder KnExt_at_fem_r for the quadriceps and its shank and condylar cylinders for the gastrocnemius (data/osim_wrap_objects.csv).",
+            "Knee: the quadriceps insertions move with the knee angle as gait2392 moves them relative to the femur (its MovingPathPoint splines and the tibia's translation, the femoral rollback, data/osim_joint_translations.csv), splined over -120..+10 deg of gait2392's knee_angle_r; gait2392's deep-flexion femoral via points are replaced by Rajagopal2016's KnExt_at_fem_r cylinder. The gastrocnemius lines take Rajagopal2016's path (origins, insertion) and its GasMed/GasLat_at_shank_r and Gastroc_at_condyles_r cylinders, with gait2392's muscle parameters; Rajagopal2016's femur and tibia points are placed from its knee centre.",
             "Shoulder girdle (DAS4): the clavicle and scapula frames are placed in DAS4's thorax by the model's own joints (data/osim_joint_frames.csv, from das4_v4.osim: SC joint sc1-sc3 at (%.4f, %.4f, %.4f) m in the thorax, rotations SC_y, SC_z, SC_x; AC joint ac1-ac3 at (0.2077, -0.0001, 0.0282) m in the clavicle, rotations AC_y, AC_z, AC_x; GH centre gh1 at (0.002, -0.023, -0.0439) m in the scapula) at the default coordinates, which are our clavicle DOF's zero (SC_z 5 deg, SC_y -33.5 deg). The GH centre is then at (%.4f, %.4f, %.4f) m in DAS4's thorax. Trapezius (scapular and clavicular parts), levator scapulae, rhomboids, serratus anterior and pectoralis minor keep DAS4's geometry from the incisura jugularis (our 'sternum' point, attachment 'girdle'); the clavicular deltoid and pectoralis keep it from the GH centre (our shoulder joint centre, attachment 'shoulder_girdle'), so every line has its DAS4 length at q = 0. DAS4's thorax carries the cervical origins of levator scapulae and the clavicular trapezius, so on our body they are fixed to the thorax and do not span the neck DOF. The scapulohumeral elements keep the fitted humerus-in-scapula pose above, which is %.0f deg from the pose the DAS4 joints give at their defaults with the humerus hanging along the thorax axes: the two placements of the scapula differ." % (*CHAIN_NOTE[0], *CHAIN_NOTE[1], CHAIN_NOTE[2]),
             "Back and abdomen (gait2392 ercspn, intobl, extobl): torso points are offsets from gait2392's lumbar joint, which lies at (%.4f, %.4f, %.4f) m in its pelvis (data/osim_joint_frames.csv, joint 'back'); they are placed from the hip joint centre through the pelvis (0.69-0.72 of stature on our body, above the T12/L1 joint) and carried by our l4l5 segment, so the lines span our L4/L5 joint, which stands for gait2392's single lumbar joint (its torso is rigid above it). Spanning T12/L1 as well would give six equations (flexion, lateral bending, rotation at two joints) for six lines, generally without a solution in [0, 1]; T12/L1 keeps torques without muscles. The thoracic joints t6t7 and t1t2 have no muscle data (gait2392's torso is one rigid body above the lumbar joint) and keep torques without muscles." % BACK_IN_PELVIS,
             "Not included: the neck (no muscle data: none of the source models in data/ - gait2392, arm26, Rajagopal2016, DAS4 - has neck muscles, so the neck and head DOF keep torques without muscles), the thoracic spine (see above), finger muscles, the rectus abdominis (not in gait2392). The pronation axis of our forearm is the elbow-to-wrist line, so pronator quadratus and the humeral head of pronator teres get near-zero pronation moment arms.",
