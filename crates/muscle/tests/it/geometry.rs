@@ -455,9 +455,8 @@ fn the_shoulder_girdle_and_trunk_lines_have_the_textbook_actions() {
                 );
             }
         }
-        // The clavicular deltoid, checked with the arm 20 deg forward: our lines are straight
-        // (no humeral-head wrap), so with the arm hanging its most lateral element passes
-        // within 2 mm of the shoulder's flexion axis.
+        // The clavicular deltoid, checked with the arm 20 deg forward: with the arm hanging its
+        // lines pass close to the shoulder's flexion axis (scripts/gen_muscles.py).
         let mut q20 = q.clone();
         q20[model.dof_index(&sided("shoulder_flexion")).expect("dof")] = 20f64.to_radians();
         for m in ["delt_clav_1", "delt_clav_2", "delt_clav_3", "delt_clav_4"] {
