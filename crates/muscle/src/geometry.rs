@@ -672,7 +672,7 @@ impl MuscleSet {
     }
 
     /// The indices into [`MuscleSet::wraps`] of muscle `i`'s wrap surfaces.
-    pub(crate) fn wraps_range(&self, i: usize) -> std::ops::Range<usize> {
+    pub fn wraps_range(&self, i: usize) -> std::ops::Range<usize> {
         let a = self.wraps.partition_point(|w| w.muscle < i);
         let b = self.wraps.partition_point(|w| w.muscle <= i);
         a..b.max(a)

@@ -136,3 +136,56 @@ fn serratus_anterior_protracts_over_the_thorax_ellipsoid() {
         }
     }
 }
+
+/// Our scapulohumeral lines against DAS4's own in OpenSim 4.6, set to the humerus-in-scapula
+/// pose ours have and abducted about our axis
+/// (`data/opensim/opensim_das4_shoulder_moment_arms.csv`,
+/// `scripts/opensim_das4_shoulder_moment_arms.py`), DAS4's scaled as the set scales its
+/// points (our upper arm over the source's). Each element is within 25 % of DAS4's plus 3 mm:
+/// the geometry is DAS4's, over the same spheres and cylinders, but DAS4 turns the humerus
+/// about its glenohumeral centre gh1, 13 mm from the centre the fit places (ours), and the
+/// elements whose arm changes sign in the range pass near zero (hence the 3 mm).
+#[test]
+fn scapulohumeral_moment_arms_follow_das4_in_opensim() {
+    let model = human_p50m();
+    let set = MuscleSet::standard(&model).expect("loads");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/opensim/opensim_das4_shoulder_moment_arms.csv"
+    ))
+    .expect("OpenSim's moment arms");
+    let asset: serde_json::Value =
+        serde_json::from_str(muscle::geometry::STANDARD_ASSET).expect("asset");
+    let source = asset["attachments"]["upper_arm"]["source_length_m"]
+        .as_f64()
+        .expect("length");
+    let point = |n: &str| {
+        let p = &model.points[model.point_index(n).expect("point")];
+        model.world_from_joint_zero[p.joint].transform_point3(p.point_in_joint)
+    };
+    let scale = (point("r_shoulder") - point("r_elbow")).length() / source;
+    let mut checked = 0;
+    let mut worst: f64 = 0.0;
+    for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let deg: f64 = f[1].parse().expect("angle");
+        let theirs = scale * f[2].parse::<f64>().expect("moment arm");
+        for side in ["r", "l"] {
+            let dof = format!("{side}_shoulder_abduction");
+            let mut q = model.zero_posture();
+            q[model.dof_index(&dof).expect("dof")] = deg.to_radians();
+            let (arm, _) = arms_at(&model, &set, &q, &dof);
+            let ours = arm[set.index(&format!("{side}_{}", f[0])).expect("line")];
+            let allowed = 0.25 * theirs.abs() + 0.003;
+            worst = worst.max((ours - theirs).abs() / allowed);
+            assert!(
+                (ours - theirs).abs() < allowed,
+                "{side}_{} at {deg} deg: ours {ours:.4} m, DAS4's {theirs:.4} m",
+                f[0]
+            );
+            checked += 1;
+        }
+    }
+    println!("worst difference: {worst:.2} of the allowance, scale {scale:.3}");
+    assert_eq!(checked, 2 * 35 * 7);
+}
