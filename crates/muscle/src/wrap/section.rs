@@ -146,10 +146,24 @@ macro_rules! binary {
         }
     };
 }
-binary!(Add, add, +, |_: f64, da: f64, _: f64, db: f64| da + db);
-binary!(Sub, sub, -, |_: f64, da: f64, _: f64, db: f64| da - db);
-binary!(Mul, mul, *, |a: f64, da: f64, b: f64, db: f64| da * b + a * db);
-binary!(Div, div, /, |a: f64, da: f64, b: f64, db: f64| (da * b - a * db) / (b * b));
+/// The derivatives of a sum, a difference, a product and a quotient from the operands'
+/// values and derivatives.
+fn d_add(_: f64, da: f64, _: f64, db: f64) -> f64 {
+    da + db
+}
+fn d_sub(_: f64, da: f64, _: f64, db: f64) -> f64 {
+    da - db
+}
+fn d_mul(a: f64, da: f64, b: f64, db: f64) -> f64 {
+    da * b + a * db
+}
+fn d_div(a: f64, da: f64, b: f64, db: f64) -> f64 {
+    (da * b - a * db) / (b * b)
+}
+binary!(Add, add, +, d_add);
+binary!(Sub, sub, -, d_sub);
+binary!(Mul, mul, *, d_mul);
+binary!(Div, div, /, d_div);
 
 impl<const N: usize> std::ops::Neg for D<N> {
     type Output = Self;
@@ -216,7 +230,7 @@ const GL_X: [f64; 5] = [
 const GL_W: [f64; 5] = [
     0.295_524_224_714_752_9,
     0.269_266_719_309_996_4,
-    0.219_086_362_515_982_0,
+    0.219_086_362_515_982,
     0.149_451_349_150_580_6,
     0.066_671_344_308_688_1,
 ];
