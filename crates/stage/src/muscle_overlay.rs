@@ -101,23 +101,19 @@ impl MuscleOverlay {
             .unwrap_or("")
     }
 
-    /// The path of muscle `i` in the world for the frames of `data` (the posed body).
+    /// The path of muscle `i` in the world for the frames of `data` (the posed body): its
+    /// points where the posture puts them (moving points included) and the tangent points of
+    /// the wrap surfaces that hold it (`muscle::MuscleSet::path_at`). Allocates nothing.
     pub fn path_in_world<'a>(
         &'a self,
         data: &'a Data,
         i: usize,
     ) -> impl Iterator<Item = Vec3> + 'a {
-        let pts = if i < self.problem.set.len() {
-            self.problem.set.path(i)
-        } else {
-            &[]
-        };
-        pts.iter().map(move |p| {
-            data.world_from_joint
-                .get(p.joint)
-                .map(|t| t.transform_point3(p.point_in_joint).as_vec3())
-                .unwrap_or(Vec3::ZERO)
-        })
+        let set = &self.problem.set;
+        let path = (i < set.len() && data.world_from_joint.len() == set.nv)
+            .then(|| set.path_at(data, i))
+            .unwrap_or_default();
+        (0..path.anchors().len()).map(move |k| path.anchors()[k].p.as_vec3())
     }
 
     /// The most active muscles, largest first (index, activation), at most `n`.
