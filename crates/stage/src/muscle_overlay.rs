@@ -110,9 +110,11 @@ impl MuscleOverlay {
         i: usize,
     ) -> impl Iterator<Item = Vec3> + 'a {
         let set = &self.problem.set;
-        let path = (i < set.len() && data.world_from_joint.len() == set.nv)
-            .then(|| set.path_at(data, i))
-            .unwrap_or_default();
+        let path = if i < set.len() && data.world_from_joint.len() == set.nv {
+            set.path_at(data, i)
+        } else {
+            muscle::MusclePath::default()
+        };
         (0..path.anchors().len()).map(move |k| path.anchors()[k].p.as_vec3())
     }
 
