@@ -195,3 +195,64 @@ fn a_round_ellipsoid_wraps_as_the_sphere() {
         .expect("pierces");
     assert!(w.t1.y > 0.0 && w.t2.y > 0.0, "held on +y: {w:?}");
 }
+
+/// The ellipsoid of our own sets (`EllipsoidSection`): over a round ellipsoid its least-length
+/// plane is the great circle's, so it wraps as the sphere does; over any ellipsoid no plane
+/// through the end points gives a shorter path than its (it is no longer than OpenSim's hybrid
+/// plane's), and its gradient is the derivative of the wrapped length (central differences).
+#[test]
+fn the_least_length_section_is_the_sphere_on_a_ball_and_its_gradient_is_exact() {
+    let sphere = WrapSurface {
+        shape: WrapShape::Sphere { radius: 0.03 },
+        quadrant: Quadrant::All,
+    };
+    let section = |radii: DVec3| WrapSurface {
+        shape: WrapShape::EllipsoidSection { radii },
+        quadrant: Quadrant::All,
+    };
+    let hybrid = |radii: DVec3| WrapSurface {
+        shape: WrapShape::Ellipsoid { radii },
+        quadrant: Quadrant::All,
+    };
+    let ends = [
+        (DVec3::new(0.1, 0.005, 0.0), DVec3::new(-0.1, 0.0, 0.004)),
+        (
+            DVec3::new(0.06, -0.02, 0.05),
+            DVec3::new(-0.07, 0.01, -0.02),
+        ),
+        (
+            DVec3::new(0.02, 0.08, -0.03),
+            DVec3::new(-0.01, -0.09, 0.02),
+        ),
+    ];
+    for &(p1, p2) in &ends {
+        let a = sphere.wrap(p1, p2).expect("wraps");
+        let b = section(DVec3::splat(0.03)).wrap(p1, p2).expect("wraps");
+        assert!(
+            (a.t1 - b.t1).length() < 1e-8 && (a.t2 - b.t2).length() < 1e-8,
+            "{a:?} vs {b:?}"
+        );
+        assert!((a.surface_length - b.surface_length).abs() < 1e-9);
+    }
+    let radii = DVec3::new(0.03, 0.045, 0.02);
+    let total = |p1: DVec3, p2: DVec3| length(&section(radii), p1, p2);
+    let h = 1e-6;
+    for &(p1, p2) in &ends {
+        let w = section(radii).wrap(p1, p2).expect("wraps");
+        let l = w.total_length(p1, p2);
+        if let Some(o) = hybrid(radii).wrap(p1, p2) {
+            assert!(
+                l <= o.total_length(p1, p2) + 1e-12,
+                "longer than the hybrid plane's"
+            );
+        }
+        let [g1, g2] = w.gradient.expect("a gradient");
+        for k in 0..3 {
+            let e = DVec3::AXES[k] * h;
+            let d1 = (total(p1 + e, p2) - total(p1 - e, p2)) / (2.0 * h);
+            let d2 = (total(p1, p2 + e) - total(p1, p2 - e)) / (2.0 * h);
+            assert!((g1[k] - d1).abs() < 1e-7, "dL/dp1[{k}]: {} vs {d1}", g1[k]);
+            assert!((g2[k] - d2).abs() < 1e-7, "dL/dp2[{k}]: {} vs {d2}", g2[k]);
+        }
+    }
+}
