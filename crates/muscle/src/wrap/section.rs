@@ -11,9 +11,9 @@
 //! ellipsoid's axes, which keep tangency; the arc length is Gauss-Legendre quadrature, 2 panels
 //! of 10 points), and `dl/dp` and `dl/dphi` are its exact derivatives, carried by dual numbers.
 //!
-//! The minimum is found by sampling 8 planes, golden-section search around the best (on the
-//! length by one panel), and secant steps on `dl/dphi = 0` (of the length by two panels) to
-//! the last digits. Only a segment that pierces the ellipsoid
+//! The minimum is found by sampling 8 planes (the length by one panel), the parabola through
+//! the best and its neighbours, and secant steps on `dl/dphi = 0` (of the length by two
+//! panels) to the last digits. Only a segment that pierces the ellipsoid
 //! wraps; with a quadrant the planes whose arc midpoint leaves its half-space are skipped (the
 //! gradient is then exact only where the minimum is not at that boundary).
 
@@ -380,36 +380,31 @@ pub(super) fn wrap(p1: DVec3, p2: DVec3, radii: DVec3, quadrant: Quadrant) -> Op
     };
     const SAMPLES: usize = 8;
     let step = std::f64::consts::TAU / SAMPLES as f64;
-    let (mut best, mut best_l) = (0.0, f64::INFINITY);
+    let mut samples = [f64::INFINITY; SAMPLES];
+    let mut best = 0;
     for k in 0..SAMPLES {
-        let phi = k as f64 * step;
-        let l = f(phi);
-        if l < best_l {
-            (best, best_l) = (phi, l);
+        samples[k] = f(k as f64 * step);
+        if samples[k] < samples[best] {
+            best = k;
         }
     }
-    if !best_l.is_finite() {
+    if !samples[best].is_finite() {
         return None;
     }
-    // Golden-section search over [best - step, best + step].
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut lo, mut hi) = (best - step, best + step);
-    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..12 {
-        if f1 <= f2 {
-            hi = x2;
-            (x2, f2) = (x1, f1);
-            x1 = hi - g * (hi - lo);
-            f1 = f(x1);
-        } else {
-            lo = x1;
-            (x1, f1) = (x2, f2);
-            x2 = lo + g * (hi - lo);
-            f2 = f(x2);
-        }
-    }
-    let mut phi = if f1 <= f2 { x1 } else { x2 };
+    // The parabola through the best sample and its neighbours starts the secant steps.
+    let (lm, l0, lp) = (
+        samples[(best + SAMPLES - 1) % SAMPLES],
+        samples[best],
+        samples[(best + 1) % SAMPLES],
+    );
+    let centre = best as f64 * step;
+    let (lo, hi) = (centre - step, centre + step);
+    let curvature = lm - 2.0 * l0 + lp;
+    let mut phi = if curvature > 0.0 && curvature.is_finite() {
+        centre + 0.5 * step * (lm - lp) / curvature
+    } else {
+        centre
+    };
     // Secant steps on dl/dphi = 0 (the length of PANELS), kept within the bracket.
     let slope = |phi: f64| {
         in_plane(
@@ -422,20 +417,20 @@ pub(super) fn wrap(p1: DVec3, p2: DVec3, radii: DVec3, quadrant: Quadrant) -> Op
         )
         .map(|r| r.0.d[0])
     };
-    let (mut a0, mut s0) = (lo, slope(lo));
-    let mut s1 = slope(phi);
-    for _ in 0..12 {
+    let mut a0 = phi + 1e-3 * step;
+    let (mut s0, mut s1) = (slope(a0), slope(phi));
+    for _ in 0..8 {
         let (Some(sa), Some(sb)) = (s0, s1) else {
             break;
         };
-        if sb == 0.0 || sb == sa {
+        if sb == sa {
             break;
         }
         let next = phi - sb * (phi - a0) / (sb - sa);
         if !(next > lo && next < hi) {
             break;
         }
-        let done = (next - phi).abs() < 1e-11;
+        let done = (next - phi).abs() < 1e-10;
         (a0, s0) = (phi, s1);
         phi = next;
         if done {
