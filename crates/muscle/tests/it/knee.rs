@@ -115,7 +115,7 @@ fn gastrocnemius_wraps_the_condyles_and_the_shank() {
 /// outside the band they span. There gait2392 lifts the line off the femur by conditional via
 /// points (which would make the length jump) and ours by Rajagopal2016's cylinder, placed from
 /// its knee centre, 12 mm from gait2392's; Rajagopal2016's own quadriceps, which insert on a
-/// patella body, have 17-24 mm at 90-100 deg where gait2392's have 25-30 mm.
+/// patella body, have 17-24 mm at 90-100 deg where gait2392's have 24-30 mm.
 ///
 /// Gastrocnemius: within 30 % of Rajagopal2016's, whose path and surfaces ours take. Its femur
 /// and tibia points are placed on gait2392's bones from the knee centre and its insertion on
