@@ -561,7 +561,7 @@ fn wrap_outline(
             ring(V::ZERO, V::Y * r, V::Z * r);
             ring(V::ZERO, V::Z * r, V::X * r);
         }
-        WrapShape::Ellipsoid { radii } => {
+        WrapShape::Ellipsoid { radii } | WrapShape::EllipsoidSection { radii } => {
             ring(V::ZERO, V::X * radii.x, V::Y * radii.y);
             ring(V::ZERO, V::Y * radii.y, V::Z * radii.z);
             ring(V::ZERO, V::Z * radii.z, V::X * radii.x);
