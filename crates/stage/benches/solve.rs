@@ -76,7 +76,8 @@ fn bench_solve(c: &mut Criterion) {
         b.iter(|| {
             k = (k + 1) % 100;
             pose.set_time(0.01 * k as f64);
-            black_box(pose.update().expect("update"));
+            pose.update().expect("update");
+            black_box(pose.activations()[0])
         })
     });
     let spec = StudySpec::load(&root.join("examples/workstation/study.json")).expect("spec");
