@@ -72,14 +72,17 @@ fn bench_solve(c: &mut Criterion) {
     pose.load_motion(&data.join("arm26_InverseKinematics.mot"), Some(6.0))
         .expect("motion");
     let mut k = 0;
-    c.bench_function("opensim pose update arm26 (a motion row, physiology)", |b| {
-        b.iter(|| {
-            k = (k + 1) % 100;
-            pose.set_time(0.01 * k as f64);
-            pose.update().expect("update");
-            black_box(pose.activations()[0])
-        })
-    });
+    c.bench_function(
+        "opensim pose update arm26 (a motion row, physiology)",
+        |b| {
+            b.iter(|| {
+                k = (k + 1) % 100;
+                pose.set_time(0.01 * k as f64);
+                pose.update().expect("update");
+                black_box(pose.activations()[0])
+            })
+        },
+    );
     let spec = StudySpec::load(&root.join("examples/workstation/study.json")).expect("spec");
     let study = Study::new(spec).expect("study");
     let mut case = 0;
