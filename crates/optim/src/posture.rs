@@ -654,6 +654,18 @@ impl PostureProblem {
         }
     }
 
+    /// The gaze the vision measure uses ([`Gaze::of_body`] of the model), if the body has eyes.
+    pub fn gaze(&self) -> Option<&Gaze> {
+        self.gaze.as_ref()
+    }
+
+    /// The potential energy's reference and scale in the objective: `(V(q_N), 1 / (M g h))`,
+    /// the energy at the neutral posture (J) and the factor (1/J) that makes
+    /// `w_pe (V(q) - V(q_N))` dimensionless (`h` the stature, at least 0.1 m).
+    pub fn potential_energy_reference(&self) -> (f64, f64) {
+        (self.v_neutral_j, self.pe_scale)
+    }
+
     /// Number of variables (the model's DOF).
     pub fn n(&self) -> usize {
         self.model.nv()
