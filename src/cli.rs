@@ -364,21 +364,32 @@ enum BenchCommand {
         #[arg(long, default_value_t = 1000)]
         budget_us: u64,
     },
-    /// Solve the cold posture benchmark and export it for bench/compare_nlp.py.
+    /// Export a posture NLP with our cold solution for bench/compare_nlp.py: the synthetic
+    /// cold benchmark (default), the problem a scene compiles to (--scene), or random scenes
+    /// of the shipped kinds (--random N --out-dir DIR).
     ExportNlp {
-        /// Output file (JSON).
-        #[arg(long)]
-        out: PathBuf,
+        /// Output file (JSON); with --scene or for the benchmark.
+        #[arg(long, required_unless_present = "random", conflicts_with = "random")]
+        out: Option<PathBuf>,
+        /// Export the problem this scene compiles to, solved from its initial posture.
+        #[arg(long, conflicts_with_all = ["random", "spread"])]
+        scene: Option<PathBuf>,
+        /// Write this many random scenes' problems (P0001.json, ...) to --out-dir.
+        #[arg(long, requires = "out_dir")]
+        random: Option<usize>,
+        /// Folder of the random scenes' problem files.
+        #[arg(long, requires = "random")]
+        out_dir: Option<PathBuf>,
         /// Timed solves (the median is exported).
         #[arg(long, default_value_t = 21)]
         runs: usize,
-        /// Seed of the target posture.
+        /// Seed of the benchmark's target posture, or of the random scenes.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// How far the target posture is from neutral: each DOF moves by up to this fraction
-        /// of its range.
-        #[arg(long, default_value_t = 0.15, allow_negative_numbers = true)]
-        spread: f64,
+        /// How far the benchmark's target posture is from neutral: each DOF moves by up to
+        /// this fraction of its range.
+        #[arg(long, allow_negative_numbers = true)]
+        spread: Option<f64>,
     },
 }
 
@@ -715,11 +726,23 @@ fn dispatch(cli: Cli) -> Result<()> {
             what:
                 BenchCommand::ExportNlp {
                     out,
+                    scene,
+                    random,
+                    out_dir,
                     runs,
                     seed,
                     spread,
                 },
-        }) => crate::bench_cmd::run_export(&out, runs, seed, spread),
+        }) => match (scene, random, out_dir, out) {
+            (_, Some(count), Some(dir), _) => {
+                crate::nlp_export::run_random(count, seed, &dir, runs)
+            }
+            (Some(scene), _, _, Some(out)) => crate::nlp_export::run_scene(&scene, &out, runs),
+            (None, _, _, Some(out)) => {
+                crate::nlp_export::run_synthetic(&out, runs, seed, spread.unwrap_or(0.15))
+            }
+            _ => bail!("give --out, or --random N with --out-dir DIR"),
+        },
         Some(Command::Ergo {
             scene,
             json,

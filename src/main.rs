@@ -10,6 +10,7 @@ mod export_cmd;
 mod grasp_cmd;
 mod motion_cmd;
 mod muscle_cmd;
+mod nlp_export;
 mod progress;
 mod solve_cmd;
 mod stress_cmd;
