@@ -923,12 +923,15 @@ def print_batch(rows: list[dict]) -> dict:
 
 def run_batch(paths: list[Path], runs: int, json_out: Path | None) -> int:
     rows = []
-    for path in paths:
+    for k, path in enumerate(paths, 1):
         try:
             rows.append(compare_one(path, runs))
         except ValueError as err:
             print(f"{path}: {err}", file=sys.stderr)
             return 2
+        r = rows[-1]
+        gap = f"gap {r['gap']:.1e}" if "gap" in r else "model mismatch"
+        print(f"[{k}/{len(paths)}] {r['name']}: {gap}", file=sys.stderr, flush=True)
     summary = print_batch(rows)
     if json_out:
         report = {"versions": {"casadi": ca.__version__, "scipy": scipy.__version__,

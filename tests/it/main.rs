@@ -3,6 +3,7 @@
 
 mod architecture;
 mod cli_avatar;
+mod cli_bench;
 mod cli_ergo;
 mod cli_export;
 mod cli_grasp;
