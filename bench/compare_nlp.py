@@ -50,11 +50,6 @@ FEASIBILITY_TOL = 1e-6
 # Problem description
 # --------------------------------------------------------------------------
 
-# Kinds of problem content this script does not model; a file naming one is
-# reported as a model mismatch and not compared.
-KNOWN_UNSUPPORTED = ("obstacles",)
-
-
 @dataclass
 class Problem:
     n: int
@@ -82,6 +77,7 @@ class Problem:
     gaze: dict | None = None
     balance: dict | None = None
     spheres: list[dict] | None = None
+    obstacles: list[dict] | None = None
     unsupported: list[str] | None = None
     ours: dict | None = None        # the mannequin result, if present
     source: dict | None = None
@@ -117,6 +113,9 @@ class Problem:
         pairs = sum(r["owner"] == "self_collision" for r in self.ineq_rows)
         if pairs:
             parts.append(f"{pairs} self-collision pairs")
+        near = sum(r["owner"] == "obstacle" for r in self.ineq_rows)
+        if near:
+            parts.append(f"{near} sphere-obstacle pairs")
         if self.balance:
             parts.append(f"balance ({len(self.balance['hull'])} edges)")
         if self.look_at is not None and self.weights["vision"] != 0:
@@ -215,7 +214,8 @@ def parse_problem(data: dict) -> Problem:
         potential_energy=data.get("potential_energy"),
         look_at=None if look_at is None else np.asarray(look_at, float),
         gaze=data.get("gaze"), balance=data.get("balance"),
-        spheres=data.get("spheres"), unsupported=list(data.get("unsupported", [])),
+        spheres=data.get("spheres"), obstacles=data.get("obstacles", []),
+        unsupported=list(data.get("unsupported", [])),
         ours=ours, source=data.get("source"),
     )
 
@@ -256,6 +256,7 @@ def q_wall(x, lib=ca):
 class CasadiOps:
     """The operations the formulas need, on CasADi SX."""
     sin, cos, exp, sqrt, atan2 = ca.sin, ca.cos, ca.exp, ca.sqrt, ca.atan2
+    fmin, fmax, fabs = ca.fmin, ca.fmax, ca.fabs
 
     @staticmethod
     def where(cond, a, b):
@@ -270,6 +271,7 @@ class NumpyOps:
     """The same operations on floats (self-test reference)."""
     sin, cos, exp, sqrt = np.sin, np.cos, np.exp, np.sqrt
     atan2 = staticmethod(np.arctan2)
+    fmin, fmax, fabs = np.minimum, np.maximum, np.abs
 
     @staticmethod
     def where(cond, a, b):
@@ -291,6 +293,8 @@ def needed_joints(prob: Problem) -> set[int]:
     for r in prob.ineq_rows:
         if r["owner"] == "self_collision":
             seeds += [prob.spheres[s]["joint"] for s in r["spheres"]]
+        elif r["owner"] == "obstacle":
+            seeds.append(prob.spheres[r["sphere"]]["joint"])
     if prob.balance or prob.weights["potential_energy"] != 0:
         seeds += [i for i in range(prob.n) if prob.mass_kg[i] > 0]
     if prob.balance:
@@ -421,6 +425,24 @@ def centre_of_pressure(prob: Problem, frames: Frames):
     return [num[0] / w, num[1] / w]
 
 
+def obstacle_distance(o: dict, x, lib):
+    """Signed distance of x from a sphere or box obstacle (negative inside)."""
+    c = o["center"]
+    d = [x[k] - c[k] for k in range(3)]
+    if o["shape"] == "sphere":
+        return lib.sqrt(_dot(d, d)) - o["radius"]
+    if o["shape"] != "box":
+        raise ValueError(f"obstacle shape {o['shape']!r} is not modelled")
+    rot = o["rotation"]                        # row-major, columns the box axes
+    local = [sum(rot[r][k] * d[r] for r in range(3)) for k in range(3)]
+    h = o["half_extents"]
+    out = [local[k] - lib.fmin(lib.fmax(local[k], -h[k]), h[k]) for k in range(3)]
+    outside = lib.sqrt(_dot(out, out))
+    gaps = [h[k] - lib.fabs(local[k]) for k in range(3)]
+    inside = -lib.fmin(gaps[0], lib.fmin(gaps[1], gaps[2]))
+    return lib.where(outside > 0, outside, inside)
+
+
 def constraint_rows(prob: Problem, q, frames: Frames, lib) -> tuple[list, list, list[int]]:
     """(equality rows, modelled inequality rows, index of each in our inequality rows).
 
@@ -477,6 +499,10 @@ def constraint_rows(prob: Problem, q, frames: Frames, lib) -> tuple[list, list, 
             xb = frames.point(sb["joint"], sb["center_in_joint"])
             d = [xa[k] - xb[k] for k in range(3)]
             ineq.append(_dot(d, d) - (sa["radius"] + sb["radius"]) ** 2)
+        elif owner == "obstacle":
+            sp = prob.spheres[r["sphere"]]
+            x = frames.point(sp["joint"], sp["center_in_joint"])
+            ineq.append(obstacle_distance(prob.obstacles[r["obstacle"]], x, lib) - sp["radius"])
         elif owner == "unused":
             continue
         else:
@@ -1128,9 +1154,23 @@ def rich_synthetic_problem() -> tuple[dict, np.ndarray]:
     data["potential_energy"] = {"v_neutral_j": 300.0, "scale": 1.0 / (50.0 * 9.81 * 1.75)}
     eq, ineq = _default_rows(constraints)
     data["eq_rows"] = eq
+    # A box turned 30 degrees about z and a ball, both away from the chain.
+    c, s_ = np.cos(np.radians(30)), np.sin(np.radians(30))
+    data["obstacles"] = [
+        {"shape": "box", "center": [0.8, 0.5, 1.2], "half_extents": [0.1, 0.2, 0.3],
+         "rotation": [[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]},
+        {"shape": "sphere", "center": [-0.6, 0.4, 1.5], "radius": 0.1}]
     data["ineq_rows"] = ineq + [{"owner": "balance", "edge": k} for k in range(3)] + [
-        {"owner": "self_collision", "spheres": [0, 1]}, {"owner": "unused"}]
+        {"owner": "self_collision", "spheres": [0, 1]}, {"owner": "unused"},
+        {"owner": "obstacle", "sphere": 1, "obstacle": 0},
+        {"owner": "obstacle", "sphere": 0, "obstacle": 1}]
     return data, q_true
+
+
+def _with_unused(prob: Problem, modelled: np.ndarray) -> list[float]:
+    """Our full inequality rows from the modelled ones: 1 in each unused slot."""
+    it = iter(modelled.tolist())
+    return [1.0 if r["owner"] == "unused" else next(it) for r in prob.ineq_rows]
 
 
 def rich_self_checks(check) -> None:
@@ -1176,8 +1216,14 @@ def rich_self_checks(check) -> None:
     sa, sb = data["spheres"]
     xa = (world[sa["joint"]] @ np.append(sa["center_in_joint"], 1))[:3]
     xb = (world[sb["joint"]] @ np.append(sb["center_in_joint"], 1))[:3]
-    want = np.array([want_above, want_axis] + edge_rows + [np.sum((xa - xb) ** 2) - 0.1 ** 2])
-    check("all kinds: plane above, axis along, balance edges, sphere pair by hand",
+    box, ball = data["obstacles"]
+    local = np.asarray(box["rotation"]).T @ (xb - box["center"])
+    excess = np.maximum(np.abs(local) - box["half_extents"], 0.0)
+    to_box = np.linalg.norm(excess) if excess.any() else -np.min(box["half_extents"] - np.abs(local))
+    to_ball = np.linalg.norm(xa - ball["center"]) - ball["radius"]
+    want = np.array([want_above, want_axis] + edge_rows + [np.sum((xa - xb) ** 2) - 0.1 ** 2,
+                                                           to_box - 0.05, to_ball - 0.05])
+    check("all kinds: plane above, axis along, balance edges, sphere pair, box and ball by hand",
           float(np.max(np.abs(ci - want))) < 1e-12 and world[last] is not None,
           f"max diff {np.max(np.abs(ci - want)):.1e}")
 
@@ -1208,13 +1254,13 @@ def rich_self_checks(check) -> None:
           f"{r.status}, violation {r.max_violation:.1e}, f {r.objective:.6g}")
     ev = {"objective": float(model.f_fun(r.q)),
           "c_eq": np.asarray(model.eq_fun(r.q)).ravel().tolist(),
-          "c_ineq": np.asarray(model.in_fun(r.q)).ravel().tolist() + [1.0]}
+          "c_ineq": _with_unused(prob, np.asarray(model.in_fun(r.q)).ravel())}
     good = {**data, "ours": {"q": r.q.tolist(), "objective": ev["objective"], "evaluated": ev,
                              "solve_secs_median": r.median_secs, "iterations": r.iterations}}
     bad = json.loads(json.dumps(good))
     bad["ours"]["evaluated"]["objective"] *= 1 + 1e-6
     hidden = json.loads(json.dumps(good))
-    hidden["unsupported"] = ["obstacles"]
+    hidden["unsupported"] = ["obstacle shapes other than sphere and box"]
     verdicts = [model_check(parse_problem(json.loads(json.dumps(d))), model)[0]
                 for d in (good, bad, hidden)]
     check("model check: accepts its own values, refuses a 1e-6 objective change and "

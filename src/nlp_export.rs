@@ -11,6 +11,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use glam::DVec3;
+use optim::geometry::Obstacle;
 use optim::ik::{ReducedPosture, solve_posture};
 use optim::posture::{PlaneSide, PointRef, PostureConstraint, PostureProblem, Priority, RowOwner};
 use optim::sqp::SqpOptions;
@@ -174,7 +175,9 @@ fn check_finite(v: &Value, at: &str) -> Result<()> {
 /// problem solves for ([`ReducedPosture`]); every other DOF is held at its value in `q0`
 /// (frozen DOF at their frozen value, the rest at their separable optimum), and `q0` is the
 /// start of the solve with those values in place. The constraints, self-collision pairs and
-/// row layout are those of the last solve round of [`solve_posture`].
+/// row layout are those of the last solve round of [`solve_posture`]. Sphere and box
+/// obstacles are written out; a problem with another obstacle shape names it in
+/// `unsupported`.
 pub fn export_problem(problem: PostureProblem, q_start: &[f64], runs: usize) -> Result<Value> {
     let reduced = ReducedPosture::new(problem.clone(), q_start);
     let q0 = reduced.posture().to_vec();
@@ -198,9 +201,29 @@ pub fn export_problem(problem: PostureProblem, q_start: &[f64], runs: usize) -> 
     let m = &*solved.model;
     let (eq_owners, ineq_owners) = solved.row_owners();
     let mut unsupported = Vec::new();
-    if !solved.obstacles.is_empty() {
-        unsupported.push("obstacles");
-    }
+    let obstacles: Vec<Value> = solved
+        .obstacles
+        .iter()
+        .map(|o| match o {
+            Obstacle::Sphere { center, radius } => {
+                json!({"shape": "sphere", "center": v3(*center), "radius": radius})
+            }
+            Obstacle::Box {
+                center,
+                half_extents,
+                rotation,
+            } => {
+                let r = rotation.transpose().to_cols_array_2d();
+                json!({"shape": "box", "center": v3(*center),
+                       "half_extents": v3(*half_extents), "rotation": r})
+            }
+            _ => {
+                unsupported.push("obstacle shapes other than sphere and box");
+                json!({"shape": "other"})
+            }
+        })
+        .collect();
+    unsupported.dedup();
     let w = &solved.weights;
     let (v_neutral_j, pe_scale) = solved.potential_energy_reference();
     let gaze = solved.gaze().map(|g| {
@@ -241,6 +264,7 @@ pub fn export_problem(problem: PostureProblem, q_start: &[f64], runs: usize) -> 
         "eq_rows": eq_owners.iter().map(row_owner_json).collect::<Vec<_>>(),
         "ineq_rows": ineq_owners.iter().map(row_owner_json).collect::<Vec<_>>(),
         "balance": balance,
+        "obstacles": obstacles,
         "unsupported": unsupported,
         "q0": q0,
         "ours": {

@@ -72,17 +72,20 @@ fn check_export(path: &Path) -> Value {
     ] {
         assert!(v["weights"][key].is_f64(), "weights.{key}");
     }
-    assert!(v["potential_energy"]["scale"].as_f64().unwrap() > 0.0);
+    assert!(v["potential_energy"]["scale"].as_f64().expect("a number") > 0.0);
     assert!(v["spheres"].as_array().is_some_and(|a| !a.is_empty()));
     let constraints = v["constraints"].as_array().expect("constraints");
     assert!(!constraints.is_empty());
     let ours = &v["ours"];
     assert_eq!(ours["q"].as_array().map(Vec::len), Some(n));
     assert!(ours["iterations"].as_u64().is_some());
-    assert!(ours["solve_secs_median"].as_f64().unwrap() > 0.0);
+    assert!(ours["solve_secs_median"].as_f64().expect("a number") > 0.0);
     let ev = &ours["evaluated"];
     assert!(
-        (ev["objective"].as_f64().unwrap() - ours["objective"].as_f64().unwrap()).abs() < 1e-12,
+        (ev["objective"].as_f64().expect("a number")
+            - ours["objective"].as_f64().expect("a number"))
+        .abs()
+            < 1e-12,
         "the exported objective is the one at our posture"
     );
     assert_eq!(
@@ -95,9 +98,9 @@ fn check_export(path: &Path) -> Value {
     );
     // The variables are DOF the bounds leave free; frozen DOF are never variables.
     for i in 0..n {
-        if v["frozen"][i].as_bool().unwrap() {
+        if v["frozen"][i].as_bool().expect("a bool") {
             assert!(
-                !v["variable"][i].as_bool().unwrap(),
+                !v["variable"][i].as_bool().expect("a bool"),
                 "frozen DOF {i} is a variable"
             );
         }
@@ -128,9 +131,9 @@ fn export_nlp_of_a_scene_holds_its_compiled_problem_and_our_solution() {
     // The hand target, the two heel pins and the standing feet's rows.
     let kinds: Vec<&str> = v["constraints"]
         .as_array()
-        .unwrap()
+        .expect("constraints")
         .iter()
-        .map(|c| c["kind"].as_str().unwrap())
+        .map(|c| c["kind"].as_str().expect("a string"))
         .collect();
     assert!(
         kinds.iter().filter(|k| **k == "target").count() >= 3,
@@ -182,7 +185,8 @@ fn export_nlp_random_writes_reproducible_scenes_of_the_shipped_kinds() {
     let b = run("b");
     let scene = |d: &Path| {
         let v: Value =
-            serde_json::from_str(&std::fs::read_to_string(d.join("P0002.json")).unwrap()).unwrap();
+            serde_json::from_str(&std::fs::read_to_string(d.join("P0002.json")).expect("read"))
+                .expect("json");
         v["scene"].clone()
     };
     assert_eq!(scene(&a), scene(&b));
