@@ -59,13 +59,19 @@ fn kill_test(flag: &str, file: &str, seed: u64) {
     std::fs::create_dir_all(&dir).expect("dir");
     let out: PathBuf = dir.join(file);
     let scenes = [scene("reach-over-table.json"), scene("reach-one-hand.json")];
-    // One whole run of each scene: how long an export takes, and a first complete file.
+    // Whole runs of each scene: a first complete file, and how long an export takes once
+    // the binary and the assets are in the page cache (the first run, reading them from
+    // disk, can take several times as long, and kills timed by it would mostly come late).
     let mut longest = Duration::ZERO;
-    for s in &scenes {
-        let t = Instant::now();
-        let st = export(s, flag, &out).status().expect("run");
-        assert!(st.success(), "{flag} export of {s}");
-        longest = longest.max(t.elapsed());
+    for pass in 0..2 {
+        for s in &scenes {
+            let t = Instant::now();
+            let st = export(s, flag, &out).status().expect("run");
+            assert!(st.success(), "{flag} export of {s}");
+            if pass == 1 {
+                longest = longest.max(t.elapsed());
+            }
+        }
     }
     let mut rng = Lcg(seed);
     let mut killed = 0;

@@ -44,6 +44,45 @@ fn every_shipped_posture_scene_is_solved() {
 }
 
 #[test]
+fn standing_knees_do_not_lock_on_their_limit() {
+    // Random scene P0228 of `mannequin bench export-nlp --random 500 --seed 1`: both heels
+    // pinned with balance, both palms on targets. Started from the standing posture, the knees
+    // sit on their extension limit, where the discomfort penalty is at its flat maximum (about
+    // 1 each): the solve once stopped there at 2.066. IPOPT (CasADi 3.8.2, exact Hessian,
+    // `bench/compare_nlp.py`) from the same start reaches 0.130718, the knees bent.
+    let dir = std::env::temp_dir().join(format!("mannequin-knees-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("knees.json");
+    std::fs::write(
+        &path,
+        r#"{"anthropometry": {"preset": "P95M"}, "frozen": ["hands"],
+            "objectives": {"discomfort": 1.0, "joint_displacement": 1.0},
+            "stance": {"balance": true},
+            "targets": [{"pin": true, "point": "l_heel"}, {"pin": true, "point": "r_heel"},
+              {"point": "r_palm", "target": [-0.19824480504272726, -0.20630445961686775, 0.9166281906075332]},
+              {"point": "l_palm", "target": [-0.05678768672786577, 0.6800592935616695, 1.0768418397767212]}]}"#,
+    )
+    .expect("scene");
+    let out = mannequin(&["solve", path.to_str().expect("utf8"), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["status"], "Converged");
+    let f = v["objective"].as_f64().expect("objective");
+    assert!(
+        f <= 0.130718 * (1.0 + 1e-5) + 1e-5,
+        "objective {f}, IPOPT's 0.130718"
+    );
+    for knee in ["r_knee_flexion", "l_knee_flexion"] {
+        let q = v["posture"][knee].as_f64().expect(knee);
+        assert!(q > 0.02, "{knee} {q}: on its limit");
+    }
+}
+
+#[test]
 fn solve_prints_report_posture_and_torques() {
     let dir = std::env::temp_dir().join(format!("mannequin-solve-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");

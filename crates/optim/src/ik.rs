@@ -168,6 +168,44 @@ impl ReducedPosture {
         }
     }
 
+    /// Moves each variable of `x` (the variables, [`ReducedPosture::variables`]) that sits on
+    /// a joint limit, where its discomfort penalty `Q` is at its flat maximum, a tenth of its
+    /// range into the range (where `Q` has fallen to about 2e-3); returns whether any moved.
+    /// On the limit `Q` is about 1 with a slope near 0 and a large negative curvature, so a
+    /// posture held there by the constraints' multipliers can be stationary without being a
+    /// minimum, which a quasi-Newton solver cannot tell: a knee straight in a standing
+    /// posture cost about 1 of discomfort where a slight bend costs almost nothing.
+    pub fn move_off_limit_maxima(&self, x: &mut [f64]) -> bool {
+        let p = &self.problem;
+        if !(p.weights.discomfort > 0.0) {
+            return false;
+        }
+        let m = &*p.model;
+        let mut moved = false;
+        for (k, &i) in self.active.iter().enumerate() {
+            let (Some(v), Some(&w)) = (x.get_mut(k), p.dof_weights.get(i)) else {
+                continue;
+            };
+            let range = m.upper[i] - m.lower[i];
+            if !(range > 0.0 && w > 0.0) {
+                continue;
+            }
+            let (lower, upper) = ((*v - m.lower[i]) / range, (m.upper[i] - *v) / range);
+            let inside = if lower < LIMIT_MAXIMUM_X {
+                m.lower[i] + LIMIT_ESCAPE_FRACTION * range
+            } else if upper < LIMIT_MAXIMUM_X {
+                m.upper[i] - LIMIT_ESCAPE_FRACTION * range
+            } else {
+                continue;
+            };
+            if inside >= self.lb[i] && inside <= self.ub[i] {
+                *v = inside;
+                moved = true;
+            }
+        }
+        moved
+    }
+
     /// Replaces the full posture (inactive DOF keep their fixed values).
     pub fn set_posture(&mut self, q: &[f64]) {
         if q.len() == self.q.len() && q.iter().all(|v| v.is_finite()) {
@@ -653,6 +691,12 @@ pub fn solve_posture(
     }
 }
 
+/// Within this fraction of its range from a joint limit a variable counts as on the limit's
+/// flat maximum of the discomfort penalty ([`ReducedPosture::move_off_limit_maxima`]).
+pub const LIMIT_MAXIMUM_X: f64 = 1e-3;
+/// How far into its range [`ReducedPosture::move_off_limit_maxima`] moves such a variable.
+pub const LIMIT_ESCAPE_FRACTION: f64 = 0.1;
+
 /// Most iterations phase 1 of a cold solve spends in elastic mode before phase 2 relaxes the
 /// soft targets instead.
 pub const PHASE1_ELASTIC_ITERATIONS: usize = 30;
@@ -778,6 +822,38 @@ fn solve_posture_once(
                 report.status = r.status;
                 report.kkt_residual = r.kkt_residual;
                 report.elastic = r.elastic;
+            }
+        }
+    }
+    // A converged posture with a variable on a limit's flat penalty maximum may be a saddle:
+    // solved again from there with those variables inside their ranges, the lower objective
+    // is kept (never a worse posture, one more solve where it applies).
+    if report.status == SqpStatus::Converged && reduced.problem.released.is_empty() {
+        let mut y = x.clone();
+        if reduced.move_off_limit_maxima(&mut y) {
+            reduced.set_variables(&x);
+            let q = reduced.posture().to_vec();
+            let (f0, _) = refresh(&mut reduced.problem, &q);
+            // From the converged solve's quasi-Newton matrix and multipliers: the rest of the
+            // posture is where it was.
+            let r = solve_phase(
+                &mut solver,
+                &mut reduced,
+                &mut y,
+                SqpStart::WarmWithHessian,
+                options.time_budget_us,
+                &mut report,
+            );
+            reduced.set_variables(&y);
+            let q = reduced.posture().to_vec();
+            let (f1, v1) = refresh(&mut reduced.problem, &q);
+            if r.status == SqpStatus::Converged
+                && v1 <= options.feas_tol.max(1e-9)
+                && f1 < f0 - 1e-9 * (1.0 + f0.abs())
+            {
+                x.copy_from_slice(&y);
+                multipliers = Multipliers::of(&solver, &reduced);
+                report.kkt_residual = r.kkt_residual;
             }
         }
     }
