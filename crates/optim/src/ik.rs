@@ -177,7 +177,7 @@ impl ReducedPosture {
     /// posture cost about 1 of discomfort where a slight bend costs almost nothing.
     pub fn move_off_limit_maxima(&self, x: &mut [f64]) -> bool {
         let p = &self.problem;
-        if !(p.weights.discomfort > 0.0) {
+        if p.weights.discomfort.is_nan() || p.weights.discomfort <= 0.0 {
             return false;
         }
         let m = &*p.model;
@@ -187,7 +187,7 @@ impl ReducedPosture {
                 continue;
             };
             let range = m.upper[i] - m.lower[i];
-            if !(range > 0.0 && w > 0.0) {
+            if range.is_nan() || range <= 0.0 || w.is_nan() || w <= 0.0 {
                 continue;
             }
             let (lower, upper) = ((*v - m.lower[i]) / range, (m.upper[i] - *v) / range);
