@@ -728,6 +728,9 @@ pub struct MomentArms {
     /// DOF of the list moves take no time.
     used_points: Vec<u32>,
     used_segments: Vec<u32>,
+    /// Per muscle: the length of its built path (wraps or moving points) at the last update,
+    /// NaN for a straight line or before the first update.
+    built_lengths: Vec<f64>,
     /// Moment arms `r[j * n + i] = -dL_i/dq_j` (m; m/m for prismatic DOF), `m x n` row-major
     /// for the `m` DOF of [`MomentArms::dofs`] and the `n` muscles.
     pub moment_arms_m: Vec<f64>,
@@ -820,6 +823,7 @@ impl MomentArms {
             units: vec![None; set.points.len().saturating_sub(1)],
             used_points,
             used_segments,
+            built_lengths: vec![f64::NAN; n],
             moment_arms_m: vec![0.0; m * n],
             coefficients: vec![0.0; m * n],
         })
@@ -833,6 +837,13 @@ impl MomentArms {
     /// Number of muscles (columns).
     pub fn n(&self) -> usize {
         self.fmax_n.len()
+    }
+
+    /// The length of muscle `i`'s path at the last [`MomentArms::update`] where the update
+    /// built it (a line over wraps or with moving points): [`MuscleSet::path_length`]'s value
+    /// without building the path again; `None` for a straight line.
+    pub fn built_length(&self, i: usize) -> Option<f64> {
+        self.built_lengths.get(i).copied().filter(|l| !l.is_nan())
     }
 
     /// Evaluates the moment arms and coefficients at the posture of `data`. Allocates nothing.
@@ -882,6 +893,9 @@ impl MomentArms {
         for b in &self.built {
             let i = b.muscle as usize;
             let path = set.path_at(data, i);
+            if let Some(l) = self.built_lengths.get_mut(i) {
+                *l = path.length();
+            }
             let extras = path.unit_forces(&mut g, &mut extra);
             let anchors = path.anchors();
             let slot_of =

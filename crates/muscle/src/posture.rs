@@ -258,7 +258,11 @@ impl PostureActivations {
             ph.all_arms.update(&self.set, &self.data);
             let dofs = ph.all_arms.dofs();
             for i in 0..n {
-                let length = self.set.path_length(&self.data, i);
+                // The wrapped lines' paths were just built for their moment arms.
+                let length = ph
+                    .all_arms
+                    .built_length(i)
+                    .unwrap_or_else(|| self.set.path_length(&self.data, i));
                 let speed = match qd {
                     Some(qd) => -dofs
                         .iter()

@@ -87,6 +87,10 @@ fn wrapped_and_moving_lines_keep_the_tendon_excursion_identity() {
         forward_kinematics(&model, &mut d, &q).expect("fk");
         arms.update(&set, &d);
         for &i in &lines {
+            // The length the update kept is the path's own (physiology reads it).
+            if let Some(l) = arms.built_length(i) {
+                assert_eq!(l, set.path_length(&d, i), "{}", set.muscles[i].name);
+            }
             let path = set.path_at(&d, i);
             for wi in set.wraps.iter().enumerate().filter(|(_, w)| w.muscle == i) {
                 if path.wraps_over(wi.0) {
