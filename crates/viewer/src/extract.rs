@@ -99,25 +99,7 @@ impl TriangleBatch {
     pub fn push_capsule(&mut self, a: Vec3, b: Vec3, radius: f32, color: [u8; 4]) {
         self.push_sphere(a, radius, color, 8);
         self.push_sphere(b, radius, color, 8);
-        let axis = b - a;
-        let Some(dir) = axis.try_normalize() else {
-            return;
-        };
-        let u = dir.any_orthonormal_vector();
-        let v = dir.cross(u);
-        let slices = 24u32;
-        let base = self.base();
-        for k in 0..=slices {
-            let t = std::f32::consts::TAU * k as f32 / slices as f32;
-            let n = u * t.cos() + v * t.sin();
-            self.push_vertex(a + n * radius, n, color);
-            self.push_vertex(b + n * radius, n, color);
-        }
-        for k in 0..slices {
-            let i = base + 2 * k;
-            self.indices
-                .extend_from_slice(&[i, i + 2, i + 3, i, i + 3, i + 1]);
-        }
+        self.push_tube(a, b, radius, color, 24);
     }
 
     /// Appends an open tube of `slices` sides from `a` to `b` (no end caps): a thin line

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::common;
+use crate::common::Dropped;
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -229,20 +230,6 @@ fn save_asks_before_replacing_a_shipped_file() {
         "not replaced"
     );
     assert!(h.state().window_title().contains('*'), "still unsaved");
-}
-
-/// A file dropped onto the window, as the windowing integration hands it to egui.
-#[derive(Debug)]
-struct Dropped(PathBuf);
-
-impl egui::DroppedFile for Dropped {
-    fn path(&self) -> &Path {
-        &self.0
-    }
-
-    fn bytes(&self) -> Result<Vec<u8>, String> {
-        std::fs::read(&self.0).map_err(|e| e.to_string())
-    }
 }
 
 #[test]

@@ -93,3 +93,17 @@ pub fn save_shot(test: &str, img: &image::RgbaImage, name: &str) {
         say(&format!("{test}: rendered UI saved to {}", shot.display()));
     }
 }
+
+/// A file dropped onto the window, as the windowing integration hands it to egui.
+#[derive(Debug)]
+pub struct Dropped(pub std::path::PathBuf);
+
+impl viewer::egui::DroppedFile for Dropped {
+    fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
