@@ -5,12 +5,22 @@
 //! derivatives, self-collision), without self-collision, and forward differences of RNEA
 //! without self-collision (the configuration before the analytic derivatives).
 //!
+//!
+//! Re-planning (`MotionSession`, `assets/scenes/lift-9kg-via.json`: the lift with the palm
+//! through a via point at 1 s): from the cold solution and its solver state, one edit and
+//! the warm re-plan, per iteration: the via point moved 5 cm forward, the final hand target
+//! 10 cm up (its end posture predicted again inside the timing), each beside the cold solve
+//! of the edited scene.
+//!
 //! Run with `cargo bench -p optim --bench motion`.
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
-use optim::motion::scene::MotionScene;
+use std::ops::ControlFlow;
+
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use glam::DVec3;
+use optim::motion::scene::{MotionEdit, MotionEnd, MotionScene, MotionSession};
 use optim::motion::{TorqueDerivatives, default_sqp_options, solve_motion};
 use optim::sqp::SqpStatus;
 
@@ -18,6 +28,70 @@ const LIFT: &str = include_str!(concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/../../assets/scenes/lift-9kg.json"
 ));
+
+const LIFT_VIA: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../assets/scenes/lift-9kg-via.json"
+));
+
+fn replan(c: &mut Criterion) {
+    let mut group = c.benchmark_group("motion_replan");
+    group.sample_size(20);
+    let go = &mut |_: &optim::motion::MotionProgress| ControlFlow::Continue(());
+    let scene = MotionScene::from_json(LIFT_VIA).expect("the shipped scene parses");
+    let mut solved = MotionSession::new(scene).expect("the scene compiles");
+    let first = solved.solve(go).expect("the solution evaluates");
+    assert_eq!(first.report.status, SqpStatus::Converged);
+    for (name, edit) in [
+        (
+            "via_point_5cm",
+            MotionEdit::Via {
+                index: 0,
+                target: DVec3::new(0.40, -0.35, 1.0),
+            },
+        ),
+        (
+            "final_target_10cm",
+            MotionEdit::EndTarget {
+                end: MotionEnd::Final,
+                target: DVec3::new(0.45, -0.20, 1.35),
+            },
+        ),
+    ] {
+        let mut edited = solved.clone();
+        edited.apply(edit).expect("a valid edit");
+        let warm = edited.solve(go).expect("evaluates");
+        let mut cold = MotionSession::new(edited.scene().clone()).expect("compiles");
+        let cold_sol = cold.solve(go).expect("evaluates");
+        eprintln!(
+            "{name}: warm {} iterations, {:.4} J; cold {} iterations, {:.4} J",
+            warm.report.iterations, warm.objective, cold_sol.report.iterations, cold_sol.objective
+        );
+        group.bench_function(format!("{name}_warm"), |b| {
+            b.iter_batched(
+                || solved.clone(),
+                |mut s| {
+                    s.apply(edit).expect("a valid edit");
+                    let sol = s.solve(go).expect("evaluates");
+                    assert_eq!(sol.report.status, SqpStatus::Converged);
+                    black_box(sol.objective)
+                },
+                BatchSize::SmallInput,
+            )
+        });
+        let scene = edited.scene().clone();
+        group.sample_size(10);
+        group.bench_function(format!("{name}_cold"), |b| {
+            b.iter(|| {
+                let mut s = MotionSession::new(scene.clone()).expect("compiles");
+                let sol = s.solve(go).expect("evaluates");
+                black_box(sol.objective)
+            })
+        });
+        group.sample_size(20);
+    }
+    group.finish();
+}
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("motion");
@@ -60,5 +134,5 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+criterion_group!(benches, replan, bench);
 criterion_main!(benches);

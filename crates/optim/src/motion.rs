@@ -572,10 +572,15 @@ pub struct MotionProblem {
     phi_tau: Vec<f64>,
     phi_qd: Vec<f64>,
     jac3: Vec<DVec3>,
-    /// Self-collision pairs apart at both ends (see [`MotionSpec::collision_pairs`]).
+    /// The torque-limit rows of the inequality Jacobian, transposed (`nx x nv`).
+    jac_tau_t: Vec<f64>,
+    /// The spec's self-collision pairs ([`MotionSpec::collision_pairs`]): each has a row
+    /// (`nv + p`) of the inequalities, constant 1 until it is constrained, so that the
+    /// dimensions never change, not even when the end postures do.
     candidates: Vec<(usize, usize)>,
-    /// Whether each candidate is constrained; every candidate has a row (`nv + p`) of the
-    /// inequalities, constant 1 until it is constrained, so that the dimensions never change.
+    /// Whether each pair is apart at both end postures (only those can be constrained).
+    eligible: Vec<bool>,
+    /// Whether each pair is constrained (only eligible ones are).
     active: Vec<bool>,
     /// The collision grid: the time grid and its midpoints (the spheres move fast enough
     /// that the time grid alone lets them pass through each other between grid points).
@@ -641,18 +646,7 @@ impl MotionProblem {
             return invalid("the model has no DOF");
         }
         for (what, v) in [("q_initial", &spec.q_initial), ("q_final", &spec.q_final)] {
-            if v.len() != n {
-                return invalid(format!("{what} has {} values, the model {n} DOF", v.len()));
-            }
-            for i in 0..n {
-                let tol = 1e-9;
-                if !v[i].is_finite() || v[i] < base.lower[i] - tol || v[i] > base.upper[i] + tol {
-                    return invalid(format!(
-                        "{what}: {} = {} is outside its range [{}, {}]",
-                        base.dof_names[i], v[i], base.lower[i], base.upper[i]
-                    ));
-                }
-            }
+            check_end_posture(base, what, v)?;
         }
         if spec.torque_limits.len() != n {
             return invalid(format!(
@@ -809,7 +803,9 @@ impl MotionProblem {
             phi_tau: vec![0.0; n],
             phi_qd: vec![0.0; n],
             jac3: vec![DVec3::ZERO; n],
+            jac_tau_t: vec![0.0; n * n * (nc - 2 * tie)],
             candidates: Vec::new(),
+            eligible: Vec::new(),
             active: Vec::new(),
             collision_basis: (0..2 * nk - 1)
                 .map(|i| spline.basis(spec.duration_s * i as f64 / (2 * nk - 2).max(1) as f64))
@@ -839,9 +835,69 @@ impl MotionProblem {
         Ok(p)
     }
 
-    /// The spec it was built from.
+    /// The spec it was built from, with the edits since ([`MotionProblem::set_via_target`],
+    /// [`MotionProblem::set_end_postures`]).
     pub fn spec(&self) -> &MotionSpec {
         &self.spec
+    }
+
+    /// Moves via point `i` to `target` (world, m). The problem keeps its dimensions and its
+    /// objective scale, so a solver's state stays valid for a warm re-plan
+    /// ([`MotionPlanner`]).
+    ///
+    /// Errors: no via point `i`, a non-finite target.
+    pub fn set_via_target(&mut self, i: usize, target: DVec3) -> Result<(), MotionError> {
+        if !target.is_finite() {
+            return invalid("a via point's target must be finite");
+        }
+        let Some(v) = self.spec.via.get_mut(i) else {
+            return invalid(format!(
+                "no via point {i} (the motion has {})",
+                self.spec.via.len()
+            ));
+        };
+        v.target = target;
+        Ok(())
+    }
+
+    /// Replaces the end postures (the control points tied to each end). The dimensions stay:
+    /// self-collision pairs that touch at a new end posture are no longer constrained, and
+    /// pairs apart at both may be constrained again by the next solve. The objective scale
+    /// stays (it scales, it does not move, the optimum).
+    ///
+    /// Errors: postures of the wrong length, non-finite or outside the ranges (nothing is
+    /// changed then).
+    pub fn set_end_postures(
+        &mut self,
+        q_initial: &[f64],
+        q_final: &[f64],
+    ) -> Result<(), MotionError> {
+        check_end_posture(&self.spec.model, "q_initial", q_initial)?;
+        check_end_posture(&self.spec.model, "q_final", q_final)?;
+        self.spec.q_initial.copy_from_slice(q_initial);
+        self.spec.q_final.copy_from_slice(q_final);
+        self.select_collision_pairs()
+    }
+
+    /// Moves the free control points `x` of a motion between the end postures `old` (initial,
+    /// final) to the current end postures, as the initial guess moves them: each joint's
+    /// control point shifts by the change of its initial angle times `1 - s` and of its final
+    /// angle times `s`, with the smoothstep `s` of its Greville abscissa; clamped to the
+    /// ranges. The warm start of a re-plan after an end posture moved.
+    pub fn shift_to_end_postures(&self, x: &mut [f64], old_initial: &[f64], old_final: &[f64]) {
+        let t_end = self.spline.duration();
+        for j in 0..self.n.min(old_initial.len()).min(old_final.len()) {
+            let da = self.spec.q_initial[j] - old_initial[j];
+            let db = self.spec.q_final[j] - old_final[j];
+            for c in self.tie..self.nc - self.tie {
+                let s = self.spline.greville(c) / t_end;
+                let s = s * s * (3.0 - 2.0 * s);
+                if let Some(v) = x.get_mut(j * self.nf + c - self.tie) {
+                    *v = (*v + da * (1.0 - s) + db * s)
+                        .clamp(self.spec.model.lower[j], self.spec.model.upper[j]);
+                }
+            }
+        }
     }
 
     /// The self-collision pairs constrained now (indices into [`MotionSpec::spheres`]): the
@@ -856,8 +912,11 @@ impl MotionProblem {
     }
 
     /// The candidate pairs: those of the spec that do not touch at an end posture.
-    pub fn collision_candidates(&self) -> &[(usize, usize)] {
-        &self.candidates
+    pub fn collision_candidates(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.candidates
+            .iter()
+            .zip(&self.eligible)
+            .filter_map(|(p, e)| e.then_some(*p))
     }
 
     /// Adds to the constrained pairs every candidate whose clearance comes within
@@ -875,7 +934,7 @@ impl MotionProblem {
         let mut added = 0;
         for i in 0..self.candidates.len() {
             let (a, b) = self.candidates[i];
-            if self.active[i] {
+            if self.active[i] || !self.eligible[i] {
                 continue;
             }
             let rr = self.spec.spheres[a].radius_m + self.spec.spheres[b].radius_m;
@@ -890,7 +949,8 @@ impl MotionProblem {
         Ok(added)
     }
 
-    /// Keeps the spec's pairs that are apart at both end postures.
+    /// Marks the spec's pairs that are apart at both end postures as eligible (a pair that
+    /// touches at an end is no longer constrained); the first call lays out one row per pair.
     fn select_collision_pairs(&mut self) -> Result<(), MotionError> {
         let ns = self.spec.spheres.len();
         let mut ends = vec![DVec3::ZERO; 2 * ns];
@@ -903,19 +963,23 @@ impl MotionProblem {
                 ends[e * ns + s] = self.sphere_center(sp);
             }
         }
+        if self.candidates.len() != self.spec.collision_pairs.len() {
+            self.candidates = self.spec.collision_pairs.clone();
+            self.active = vec![false; self.candidates.len()];
+            self.col_w = vec![0.0; self.collision_basis.len() * self.candidates.len()];
+        }
         let margin = self.spec.collision_margin_m;
-        self.candidates = self
-            .spec
-            .collision_pairs
+        self.eligible = self
+            .candidates
             .iter()
-            .copied()
-            .filter(|&(a, b)| {
+            .map(|&(a, b)| {
                 let rr = self.spec.spheres[a].radius_m + self.spec.spheres[b].radius_m + margin;
                 (0..2).all(|e| (ends[e * ns + a] - ends[e * ns + b]).length() >= 1.03 * rr)
             })
             .collect();
-        self.active = vec![false; self.candidates.len()];
-        self.col_w = vec![0.0; self.collision_basis.len() * self.candidates.len()];
+        for (a, e) in self.active.iter_mut().zip(&self.eligible) {
+            *a &= *e;
+        }
         Ok(())
     }
 
@@ -998,6 +1062,20 @@ impl MotionProblem {
                 }
             }
             let b = self.collision_basis[k];
+            // The free control points this grid point depends on: (column offset, weight).
+            let mut free = [(0usize, 0.0f64); 4];
+            let mut nfree = 0;
+            for c in 0..4 {
+                let cc = b.first + c;
+                if (tie..nc - tie).contains(&cc) {
+                    free[nfree] = (cc - tie, b.n[0][c]);
+                    nfree += 1;
+                }
+            }
+            let free = &free[..nfree];
+            if free.is_empty() {
+                continue;
+            }
             for j in 0..n {
                 self.qbuf[j] = b.apply(&self.ctrl[j * nc..(j + 1) * nc])[0];
             }
@@ -1025,19 +1103,15 @@ impl MotionProblem {
                 if wp == 0.0 {
                     continue;
                 }
-                let d2 = 2.0 * (self.sphere_pos[k * ns + sa] - self.sphere_pos[k * ns + sb]);
-                for j in 0..n {
-                    // d c_p = -w d|d|^2, d|d|^2 / d q_j = 2 d . (J_a - J_b).
-                    let g = wp * d2.dot(self.sphere_jac[sa * n + j] - self.sphere_jac[sb * n + j]);
-                    if g == 0.0 {
-                        continue;
-                    }
-                    for c in 0..4 {
-                        let cc = b.first + c;
-                        if !(tie..nc - tie).contains(&cc) {
-                            continue;
-                        }
-                        jac_ineq[(n + p) * nx + j * nf + cc - tie] -= g * b.n[0][c];
+                // d c_p = -w d|d|^2, d|d|^2 / d q_j = 2 d . (J_a - J_b).
+                let d2 = 2.0 * wp * (self.sphere_pos[k * ns + sa] - self.sphere_pos[k * ns + sb]);
+                let row = &mut jac_ineq[(n + p) * nx..(n + p + 1) * nx];
+                let ja = &self.sphere_jac[sa * n..(sa + 1) * n];
+                let jb = &self.sphere_jac[sb * n..(sb + 1) * n];
+                for ((a, b), cols) in ja.iter().zip(jb).zip(row.chunks_exact_mut(nf)) {
+                    let g = d2.dot(*a - *b);
+                    for &(off, w) in free {
+                        cols[off] -= g * w;
                     }
                 }
             }
@@ -1384,40 +1458,54 @@ impl MotionProblem {
         if !want_derivatives {
             return Ok(());
         }
+        // The torque-limit rows accumulate transposed (`jac_tau_t[xi * n + i]`), so that the
+        // inner loop runs over the joints `i` with unit stride.
+        self.jac_tau_t.fill(0.0);
         for k in 0..self.times.len() {
+            let b = self.basis[k];
+            let mut free = [(0usize, [0.0f64; 3]); 4];
+            let mut nfree = 0;
+            for c in 0..4 {
+                let cc = b.first + c;
+                if (tie..nc - tie).contains(&cc) {
+                    free[nfree] = (cc - tie, [b.n[0][c], b.n[1][c], b.n[2][c]]);
+                    nfree += 1;
+                }
+            }
+            if nfree == 0 {
+                continue;
+            }
+            let free = &free[..nfree];
             self.rnea_partials(k)?;
             self.integrand_partials(k);
             let w = self.weights[k] * self.f_scale;
-            let b = self.basis[k];
+            let lse = &self.lse[k * n..(k + 1) * n];
             for j in 0..n {
+                let dq = &self.dq[j * n..(j + 1) * n];
+                let dqd = &self.dqd[j * n..(j + 1) * n];
+                let mass = &self.mass[j * n..(j + 1) * n];
                 // Objective: d phi / d (q_j, qd_j, qdd_j).
                 let (mut gq, mut gqd, mut gqdd) = (0.0, self.phi_qd[j], 0.0);
                 for i in 0..n {
                     let pt = self.phi_tau[i];
-                    gq += pt * self.dq[j * n + i];
-                    gqd += pt * self.dqd[j * n + i];
-                    gqdd += pt * self.mass[j * n + i];
+                    gq += pt * dq[i];
+                    gqd += pt * dqd[i];
+                    gqdd += pt * mass[i];
                 }
-                for c in 0..4 {
-                    let cc = b.first + c;
-                    if !(tie..nc - tie).contains(&cc) {
-                        continue;
-                    }
-                    let xi = j * nf + cc - tie;
-                    let (n0, n1, n2) = (b.n[0][c], b.n[1][c], b.n[2][c]);
+                for &(off, [n0, n1, n2]) in free {
+                    let xi = j * nf + off;
                     grad[xi] += w * (gq * n0 + gqd * n1 + gqdd * n2);
                     // Torque limits: d c_i = -sigma_ik d tau_ik.
+                    let col = &mut self.jac_tau_t[xi * n..(xi + 1) * n];
                     for i in 0..n {
-                        let s = self.lse[k * n + i];
-                        if s == 0.0 {
-                            continue;
-                        }
-                        jac_ineq[i * nx + xi] -= s
-                            * (self.dq[j * n + i] * n0
-                                + self.dqd[j * n + i] * n1
-                                + self.mass[j * n + i] * n2);
+                        col[i] -= lse[i] * (dq[i] * n0 + dqd[i] * n1 + mass[i] * n2);
                     }
                 }
+            }
+        }
+        for xi in 0..nx {
+            for i in 0..n {
+                jac_ineq[i * nx + xi] += self.jac_tau_t[xi * n + i];
             }
         }
         self.collision_jacobian(jac_ineq)?;
@@ -1445,7 +1533,7 @@ impl MotionProblem {
         let ns = self.spec.spheres.len();
         let mut min_grid = f64::INFINITY;
         for k in 0..self.collision_basis.len() {
-            for &(a, b) in &self.candidates {
+            for (&(a, b), _) in self.candidates.iter().zip(&self.eligible).filter(|p| *p.1) {
                 let (sa, sb) = (&self.spec.spheres[a], &self.spec.spheres[b]);
                 let c = (self.sphere_pos[k * ns + a] - self.sphere_pos[k * ns + b]).length()
                     - sa.radius_m
@@ -1475,7 +1563,7 @@ impl MotionProblem {
             for i in 0..n {
                 max_ratio_fine[i] = max_ratio_fine[i].max(self.spec.torque_limits[i].ratio(tf[i]));
             }
-            for &(a, b) in &self.candidates {
+            for (&(a, b), _) in self.candidates.iter().zip(&self.eligible).filter(|p| *p.1) {
                 let (sa, sb) = (&self.spec.spheres[a], &self.spec.spheres[b]);
                 let c = (self.sphere_center(sa) - self.sphere_center(sb)).length()
                     - sa.radius_m
@@ -1483,7 +1571,7 @@ impl MotionProblem {
                 min_fine = min_fine.min(c);
             }
         }
-        let (min_clearance_m, min_clearance_fine_m) = if self.candidates.is_empty() {
+        let (min_clearance_m, min_clearance_fine_m) = if !self.eligible.contains(&true) {
             (None, None)
         } else {
             (Some(min_grid), Some(min_fine))
@@ -1513,6 +1601,24 @@ impl MotionProblem {
             control_points: self.ctrl.clone(),
         })
     }
+}
+
+/// Checks an end posture: one finite value per DOF of `model`, within its range.
+fn check_end_posture(model: &Model, what: &str, v: &[f64]) -> Result<(), MotionError> {
+    let n = model.nv();
+    if v.len() != n {
+        return invalid(format!("{what} has {} values, the model {n} DOF", v.len()));
+    }
+    for i in 0..n {
+        let tol = 1e-9;
+        if !v[i].is_finite() || v[i] < model.lower[i] - tol || v[i] > model.upper[i] + tol {
+            return invalid(format!(
+                "{what}: {} = {} is outside its range [{}, {}]",
+                model.dof_names[i], v[i], model.lower[i], model.upper[i]
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Composite Simpson weights on `nk` equally spaced points of spacing `h` (trapezoid rule
@@ -1772,11 +1878,34 @@ pub fn solve_motion_cancellable(
     progress: &mut dyn FnMut(&MotionProgress) -> ControlFlow<()>,
 ) -> Result<MotionSolution, MotionError> {
     let mut x = problem.initial_guess();
+    let mut solver = SqpSolver::for_problem(&*problem, options);
+    solve_rounds(
+        problem,
+        &mut solver,
+        &mut x,
+        SqpStart::Cold,
+        options,
+        progress,
+    )
+}
+
+/// The solve of [`solve_motion_cancellable`] from `x` with `solver` and its state as
+/// `start` says: up to [`COLLISION_ROUNDS`] rounds, each later one warm with the Hessian
+/// after constraining the pairs the last solution brought close. `x` ends at the solution.
+fn solve_rounds(
+    problem: &mut MotionProblem,
+    solver: &mut SqpSolver,
+    x: &mut [f64],
+    start: SqpStart,
+    options: SqpOptions,
+    progress: &mut dyn FnMut(&MotionProgress) -> ControlFlow<()>,
+) -> Result<MotionSolution, MotionError> {
     let scale = problem.f_scale;
     let t0 = Instant::now();
     let mut report: Option<SolveReport> = None;
     let mut done = 0;
-    let mut solver = SqpSolver::for_problem(&*problem, options);
+    // Pairs that the start brings close are constrained from the first round.
+    problem.activate_collision_pairs(x)?;
     for round in 0..COLLISION_ROUNDS {
         // The limits hold for the whole solve, all rounds together.
         let mut opts = options;
@@ -1788,10 +1917,10 @@ pub fn solve_motion_cancellable(
         solver.options = opts;
         let r = solver.solve_with_progress(
             &mut *problem,
-            &mut x,
+            x,
             // Later rounds keep the quasi-Newton matrix and the multipliers.
             if round == 0 {
-                SqpStart::Cold
+                start
             } else {
                 SqpStart::WarmWithHessian
             },
@@ -1821,7 +1950,7 @@ pub fn solve_motion_cancellable(
         // from there.
         if r.status != crate::sqp::SqpStatus::Converged
             || round + 1 == COLLISION_ROUNDS
-            || problem.activate_collision_pairs(&x)? == 0
+            || problem.activate_collision_pairs(x)? == 0
         {
             break;
         }
@@ -1829,14 +1958,118 @@ pub fn solve_motion_cancellable(
     let Some(report) = report else {
         return invalid("no solve was run");
     };
-    let trajectory = problem.trajectory(&x)?;
+    let trajectory = problem.trajectory(x)?;
     let objective = problem.objective_value();
     Ok(MotionSolution {
         report,
         objective,
-        x,
+        x: x.to_vec(),
         trajectory,
     })
+}
+
+/// A motion problem with its solver and its last solution, for re-planning after edits:
+/// the first [`MotionPlanner::solve`] is cold (as [`solve_motion_cancellable`]); after a via
+/// point or an end posture moves, the next starts from the last solution (the end postures'
+/// change blended in, [`MotionProblem::shift_to_end_postures`]) with the solver's
+/// quasi-Newton matrix, multipliers and working set, and the self-collision pairs
+/// constrained so far.
+#[derive(Debug, Clone)]
+pub struct MotionPlanner {
+    problem: MotionProblem,
+    solver: SqpSolver,
+    options: SqpOptions,
+    x: Vec<f64>,
+    solved: bool,
+}
+
+impl MotionPlanner {
+    /// A planner of `problem` solved with `options` (nothing is solved yet).
+    pub fn new(problem: MotionProblem, options: SqpOptions) -> Self {
+        let solver = SqpSolver::for_problem(&problem, options);
+        let x = problem.initial_guess();
+        MotionPlanner {
+            problem,
+            solver,
+            options,
+            x,
+            solved: false,
+        }
+    }
+
+    /// The problem, with its edits.
+    pub fn problem(&self) -> &MotionProblem {
+        &self.problem
+    }
+
+    /// The solver options.
+    pub fn options(&self) -> SqpOptions {
+        self.options
+    }
+
+    /// The variables: the last solution (or the best iterate of a stopped solve), or the
+    /// initial guess before the first solve.
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Whether the next solve is warm (a solve has run).
+    pub fn warm(&self) -> bool {
+        self.solved
+    }
+
+    /// Moves via point `i` ([`MotionProblem::set_via_target`]).
+    pub fn set_via_target(&mut self, i: usize, target: DVec3) -> Result<(), MotionError> {
+        self.problem.set_via_target(i, target)
+    }
+
+    /// Replaces the end postures ([`MotionProblem::set_end_postures`]) and shifts the last
+    /// solution to them.
+    pub fn set_end_postures(
+        &mut self,
+        q_initial: &[f64],
+        q_final: &[f64],
+    ) -> Result<(), MotionError> {
+        let old_initial = self.problem.spec.q_initial.clone();
+        let old_final = self.problem.spec.q_final.clone();
+        self.problem.set_end_postures(q_initial, q_final)?;
+        if self.solved {
+            self.problem
+                .shift_to_end_postures(&mut self.x, &old_initial, &old_final);
+        } else {
+            self.x = self.problem.initial_guess();
+        }
+        Ok(())
+    }
+
+    /// Solves: cold the first time, warm from the last solution afterwards. `progress` may
+    /// stop it ([`ControlFlow::Break`]): the best iterate is kept and the next solve starts
+    /// from it.
+    pub fn solve(
+        &mut self,
+        progress: &mut dyn FnMut(&MotionProgress) -> ControlFlow<()>,
+    ) -> Result<MotionSolution, MotionError> {
+        let start = if self.solved {
+            SqpStart::WarmWithHessian
+        } else {
+            SqpStart::Cold
+        };
+        let r = solve_rounds(
+            &mut self.problem,
+            &mut self.solver,
+            &mut self.x,
+            start,
+            self.options,
+            progress,
+        );
+        // A solve that ends with non-finite variables (it cannot: the solver keeps its best
+        // finite iterate) would spoil the next warm start: start cold then.
+        self.solved = r.is_ok() && self.x.iter().all(|v| v.is_finite());
+        if !self.solved {
+            self.x = self.problem.initial_guess();
+        }
+        r
+    }
 }
 
 /// Solves at most this many times, each time constraining the collision pairs that the last

@@ -51,12 +51,14 @@ use skeleton::Model;
 use skeleton::sample_models::upper_body_21;
 
 use super::{HandLoad, MotionObjective, MotionProblem, MotionSpec, TorqueDerivatives, TorqueLimit};
-use super::{ViaPoint, default_sqp_options, population_torque_limits, reduced_collision_set};
+use super::{MotionError, MotionPlanner, MotionProgress, MotionSolution, ViaPoint};
+use super::{default_sqp_options, population_torque_limits, reduced_collision_set};
 use crate::ik::solve_posture;
 use crate::posture::{PostureConstraint, PostureProblem};
 use crate::scene::{BodySpec, PointSpec, SceneError};
 use crate::sqp::{SolveReport, SqpOptions, SqpStatus};
 use skeleton::body::build_body;
+use std::ops::ControlFlow;
 
 fn default_model() -> String {
     "upper_body_21".into()
@@ -192,6 +194,48 @@ pub struct CompiledMotion {
     pub options: SqpOptions,
 }
 
+/// An end posture of `spec` on `model`: its angles (clamped to the ranges), and with a
+/// `hand` target the posture prediction from them that puts the point on it, with its
+/// report. Deterministic: the compile and every re-plan of an edited target
+/// ([`MotionSession::apply`]) get the same posture for the same target.
+fn end_posture(
+    model: &Model,
+    spec: &EndpointSpec,
+    what: &str,
+) -> Result<(Vec<f64>, Option<SolveReport>), SceneError> {
+    let mut q = model.neutral.clone();
+    for (name, v) in &spec.posture {
+        let i = model.dof_index(name)?;
+        if !v.is_finite() {
+            return invalid(format!("{what} posture: {name} is not finite"));
+        }
+        q[i] = v.clamp(model.lower[i], model.upper[i]);
+    }
+    let Some(hand) = &spec.hand else {
+        return Ok((q, None));
+    };
+    if !hand.target.is_finite() {
+        return invalid(format!("{what} hand target is not finite"));
+    }
+    let point = hand.at.resolve(model)?;
+    let mut problem = PostureProblem::new(Arc::new(model.clone()));
+    problem.constraints.push(PostureConstraint::Target {
+        point,
+        target: hand.target,
+        priority: crate::posture::Priority::Soft,
+    });
+    let (sol, _) = solve_posture(problem, &q, SqpOptions::default());
+    let residual = sol.residuals.iter().map(|r| r.residual).fold(0.0, f64::max);
+    if sol.report.status != SqpStatus::Converged && residual > 1e-3 {
+        return invalid(format!(
+            "{what} hand target {} cannot be reached (posture prediction {:?}, \
+             residual {residual:.3} m)",
+            hand.target, sol.report.status
+        ));
+    }
+    Ok((sol.q, Some(sol.report)))
+}
+
 fn invalid<T>(msg: impl Into<String>) -> Result<T, SceneError> {
     Err(SceneError::Invalid(msg.into()))
 }
@@ -243,38 +287,11 @@ impl MotionScene {
         let anthropometry = self.anthropometry.anthropometry()?;
         let mut reports = Vec::new();
         let mut end = |spec: &EndpointSpec, what: &str| -> Result<Vec<f64>, SceneError> {
-            let mut q = model.neutral.clone();
-            for (name, v) in &spec.posture {
-                let i = model.dof_index(name)?;
-                if !v.is_finite() {
-                    return invalid(format!("{what} posture: {name} is not finite"));
-                }
-                q[i] = v.clamp(model.lower[i], model.upper[i]);
+            let (q, report) = end_posture(&model, spec, what)?;
+            if let Some(r) = report {
+                reports.push((what.to_string(), r));
             }
-            let Some(hand) = &spec.hand else {
-                return Ok(q);
-            };
-            if !hand.target.is_finite() {
-                return invalid(format!("{what} hand target is not finite"));
-            }
-            let point = hand.at.resolve(&model)?;
-            let mut problem = PostureProblem::new(Arc::new(model.clone()));
-            problem.constraints.push(PostureConstraint::Target {
-                point,
-                target: hand.target,
-                priority: crate::posture::Priority::Soft,
-            });
-            let (sol, _) = solve_posture(problem, &q, SqpOptions::default());
-            let residual = sol.residuals.iter().map(|r| r.residual).fold(0.0, f64::max);
-            if sol.report.status != SqpStatus::Converged && residual > 1e-3 {
-                return invalid(format!(
-                    "{what} hand target {} cannot be reached (posture prediction {:?}, \
-                     residual {residual:.3} m)",
-                    hand.target, sol.report.status
-                ));
-            }
-            reports.push((what.to_string(), sol.report));
-            Ok(sol.q)
+            Ok(q)
         };
         let q_initial = end(&self.initial, "initial")?;
         let q_final = end(&self.final_, "final")?;
@@ -355,5 +372,164 @@ impl MotionScene {
             endpoint_reports: reports,
             options,
         })
+    }
+}
+
+/// Which end of a motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionEnd {
+    /// The posture at `t = 0`.
+    Initial,
+    /// The posture at `t = T`.
+    Final,
+}
+
+/// An edit of a motion scene that keeps its problem's structure: a via point's target or an
+/// end's hand target moves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MotionEdit {
+    /// Via point `index` (in the scene's `via`) to `target` (world, m).
+    Via {
+        /// Which via point.
+        index: usize,
+        /// Its new target.
+        target: DVec3,
+    },
+    /// The hand target of an end (which must have one) to `target`; the end posture is
+    /// predicted again.
+    EndTarget {
+        /// Which end.
+        end: MotionEnd,
+        /// Its new target.
+        target: DVec3,
+    },
+}
+
+/// A motion scene being edited and re-planned: the scene (kept equal to what is solved, so
+/// that saving it and solving it cold gives the same motion), its model and a
+/// [`MotionPlanner`] that re-plans warm from the last motion after each edit.
+#[derive(Debug, Clone)]
+pub struct MotionSession {
+    scene: MotionScene,
+    model: Model,
+    planner: MotionPlanner,
+    endpoint_reports: Vec<(String, SolveReport)>,
+}
+
+impl MotionSession {
+    /// Compiles `scene` ([`MotionScene::compile`]); nothing is solved yet.
+    pub fn new(scene: MotionScene) -> Result<MotionSession, SceneError> {
+        let compiled = scene.compile()?;
+        let model = scene.build_model()?;
+        Ok(MotionSession {
+            planner: MotionPlanner::new(compiled.problem, compiled.options),
+            endpoint_reports: compiled.endpoint_reports,
+            scene,
+            model,
+        })
+    }
+
+    /// The scene with its edits.
+    pub fn scene(&self) -> &MotionScene {
+        &self.scene
+    }
+
+    /// The planner (the problem, the last solution).
+    pub fn planner(&self) -> &MotionPlanner {
+        &self.planner
+    }
+
+    /// Reports of the end postures' posture predictions (the last for each end).
+    pub fn endpoint_reports(&self) -> &[(String, SolveReport)] {
+        &self.endpoint_reports
+    }
+
+    /// The targets an edit can move, with where they are now (world, m): every via point,
+    /// and each end with a hand target.
+    pub fn edit_targets(&self) -> Vec<(MotionEdit, DVec3)> {
+        let mut out: Vec<(MotionEdit, DVec3)> = self
+            .scene
+            .via
+            .iter()
+            .enumerate()
+            .map(|(index, v)| {
+                let target = v.at.target;
+                (MotionEdit::Via { index, target }, target)
+            })
+            .collect();
+        for (end, spec) in [
+            (MotionEnd::Initial, &self.scene.initial),
+            (MotionEnd::Final, &self.scene.final_),
+        ] {
+            if let Some(h) = &spec.hand {
+                let target = h.target;
+                out.push((MotionEdit::EndTarget { end, target }, target));
+            }
+        }
+        out
+    }
+
+    /// Applies `edit` to the scene and the problem (an end target's posture is predicted
+    /// again, as the compile does). The next [`MotionSession::solve`] re-plans warm.
+    ///
+    /// Errors (nothing changes then): no such via point, an end without a hand target, a
+    /// non-finite target, an end target that posture prediction cannot reach.
+    pub fn apply(&mut self, edit: MotionEdit) -> Result<(), SceneError> {
+        match edit {
+            MotionEdit::Via { index, target } => {
+                if index >= self.scene.via.len() {
+                    return invalid(format!(
+                        "no via point {index} (the scene has {})",
+                        self.scene.via.len()
+                    ));
+                }
+                self.planner
+                    .set_via_target(index, target)
+                    .map_err(|e| SceneError::Invalid(e.to_string()))?;
+                self.scene.via[index].at.target = target;
+            }
+            MotionEdit::EndTarget { end, target } => {
+                let (spec, what) = match end {
+                    MotionEnd::Initial => (&self.scene.initial, "initial"),
+                    MotionEnd::Final => (&self.scene.final_, "final"),
+                };
+                let Some(hand) = &spec.hand else {
+                    return invalid(format!("the {what} posture has no hand target"));
+                };
+                let mut edited = spec.clone();
+                edited.hand = Some(HandTarget {
+                    at: hand.at.clone(),
+                    target,
+                });
+                let (q, report) = end_posture(&self.model, &edited, what)?;
+                let p = self.planner.problem().spec();
+                let (qi, qf) = match end {
+                    MotionEnd::Initial => (q, p.q_final.clone()),
+                    MotionEnd::Final => (p.q_initial.clone(), q),
+                };
+                self.planner
+                    .set_end_postures(&qi, &qf)
+                    .map_err(|e| SceneError::Invalid(e.to_string()))?;
+                match end {
+                    MotionEnd::Initial => self.scene.initial = edited,
+                    MotionEnd::Final => self.scene.final_ = edited,
+                }
+                if let Some(r) = report {
+                    self.endpoint_reports.retain(|(w, _)| w != what);
+                    self.endpoint_reports.push((what.to_string(), r));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves the motion: cold the first time, then warm from the last motion
+    /// ([`MotionPlanner::solve`]).
+    pub fn solve(
+        &mut self,
+        progress: &mut dyn FnMut(&MotionProgress) -> ControlFlow<()>,
+    ) -> Result<MotionSolution, MotionError> {
+        self.planner.solve(progress)
     }
 }

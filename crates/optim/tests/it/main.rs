@@ -7,6 +7,7 @@ mod grasp;
 mod ik;
 mod measures;
 mod motion;
+mod motion_replan;
 mod posture_eval;
 mod posture_kkt;
 mod proptest_posture;

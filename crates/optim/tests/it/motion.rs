@@ -537,7 +537,7 @@ fn clearance_along(p: &MotionProblem, control_points: &[f64], samples: usize) ->
             Some(j) => data.world_from_joint[j].transform_point3(spheres[i].center),
             None => spheres[i].center,
         };
-        for &(a, b) in p.collision_candidates() {
+        for (a, b) in p.collision_candidates() {
             let c = (centre(a) - centre(b)).length() - spheres[a].radius_m - spheres[b].radius_m;
             if c < worst.0 {
                 worst = (c, t);
@@ -550,7 +550,7 @@ fn clearance_along(p: &MotionProblem, control_points: &[f64], samples: usize) ->
 #[test]
 fn lift_keeps_the_arm_out_of_the_body() {
     let (p, sol) = lift();
-    assert!(!p.collision_candidates().is_empty());
+    assert!(p.collision_candidates().next().is_some());
     assert!(!p.collision_pairs().is_empty());
     // No pair interpenetrates, on the grid (where it is imposed with a 5 mm margin) and on a
     // grid ten times finer.
@@ -631,8 +631,9 @@ fn collision_jacobian_matches_finite_differences() {
     let mut p = MotionProblem::new(spec).expect("valid");
     let (nx, _, mi) = p.dims();
     let n = 21;
-    assert_eq!(mi, n + p.collision_candidates().len());
-    assert_eq!(p.collision_pairs().len(), p.collision_candidates().len());
+    // One row per pair of the spec, and every pair apart at the ends is constrained.
+    assert_eq!(mi, n + p.spec().collision_pairs.len());
+    assert_eq!(p.collision_pairs().len(), p.collision_candidates().count());
     let mut rng = Lcg::new(12);
     let mut x = p.initial_guess();
     let (mut lb, mut ub) = (vec![0.0; nx], vec![0.0; nx]);
