@@ -277,7 +277,41 @@ pub enum HandleId {
     HotPoint(usize),
     /// The look-at target of the vision objective.
     LookAt,
+    /// Target `i` of the motion shown ([`Overlays::motion_targets`]): a via point or an end's
+    /// hand target.
+    MotionTarget(usize),
 }
+
+/// What a motion target is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MotionTargetKind {
+    /// A via point.
+    Via,
+    /// The start posture's hand target.
+    Initial,
+    /// The end posture's hand target.
+    Final,
+}
+
+/// A target of the motion shown, drawn as a handle that a drag moves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionTargetView {
+    /// Where it is (world, m).
+    pub position: Vec3,
+    /// What it is.
+    pub kind: MotionTargetKind,
+    /// Its label.
+    pub label: String,
+}
+
+/// Colour of a motion's via-point handles (sRGB).
+pub const MOTION_VIA_COLOR: [u8; 4] = [255, 170, 40, 255];
+/// Colour of a motion's start-target handle (sRGB).
+pub const MOTION_START_COLOR: [u8; 4] = [90, 210, 120, 255];
+/// Colour of a motion's end-target handle (sRGB).
+pub const MOTION_END_COLOR: [u8; 4] = [235, 90, 90, 255];
+/// Colour of the path of a motion's edited point (sRGB).
+pub const MOTION_PATH_COLOR: [u8; 4] = [255, 220, 120, 230];
 
 /// A handle as drawn this frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -483,6 +517,10 @@ pub struct Overlays {
     pub carried: Option<(optim::posture::PointRef, f64)>,
     /// An imported OpenSim model, drawn beside the mannequin (the OpenSim tab).
     pub opensim: Option<OsimDrawing>,
+    /// The draggable targets of the motion shown (via points, end hand targets).
+    pub motion_targets: Vec<MotionTargetView>,
+    /// The path of the motion's edited point over its frames (world, m).
+    pub motion_path: Vec<Vec3>,
 }
 
 /// Colour of an imported OpenSim model's bones (sRGB).
@@ -912,6 +950,16 @@ pub fn extract_into(
         }
     }
 
+    // The path of the motion's edited point, seen through the body.
+    for w in overlays.motion_path.windows(2) {
+        for p in w {
+            out.xray_lines.push(LineVertex {
+                position: p.to_array(),
+                color: MOTION_PATH_COLOR,
+            });
+        }
+    }
+
     if display.handles {
         let state_of = |id: HandleId, pinned: bool| {
             if highlight.dragged == Some(id) {
@@ -952,6 +1000,25 @@ pub fn extract_into(
                 radius: HANDLE_RADIUS_M,
                 state,
                 target,
+            });
+        }
+        for (i, t) in overlays.motion_targets.iter().enumerate() {
+            let id = HandleId::MotionTarget(i);
+            let base = match t.kind {
+                MotionTargetKind::Via => MOTION_VIA_COLOR,
+                MotionTargetKind::Initial => MOTION_START_COLOR,
+                MotionTargetKind::Final => MOTION_END_COLOR,
+            };
+            let state = state_of(id, false);
+            let color = handle_color(state, base);
+            out.xray
+                .push_sphere(t.position, 1.25 * HANDLE_RADIUS_M, color, 8);
+            out.handles.push(HandleView {
+                id,
+                position: t.position,
+                radius: 1.25 * HANDLE_RADIUS_M,
+                state,
+                target: None,
             });
         }
         if world.settings.vision {

@@ -40,6 +40,8 @@ pub enum Purpose {
     OpenOsimMotion,
     /// Where static optimization over the OpenSim tab's motion is saved (`.sto` prefix).
     SaveOsimSto,
+    /// Save the edited motion scene (JSON).
+    SaveMotionScene,
 }
 
 impl Purpose {
@@ -58,6 +60,7 @@ impl Purpose {
             Purpose::OpenOsim => "Open OpenSim model",
             Purpose::OpenOsimMotion => "Open coordinates (.mot, .sto)",
             Purpose::SaveOsimSto => "Save static optimization (.sto prefix)",
+            Purpose::SaveMotionScene => "Save motion scene",
         }
     }
 
@@ -70,13 +73,17 @@ impl Purpose {
                 | Purpose::ExportBvh
                 | Purpose::Screenshot
                 | Purpose::SaveOsimSto
+                | Purpose::SaveMotionScene
         )
     }
 
     /// The file kinds listed (lower-case extensions without the dot).
     pub fn extensions(self) -> &'static [&'static str] {
         match self {
-            Purpose::OpenScene | Purpose::SaveSceneAs | Purpose::OpenMotion => &["json"],
+            Purpose::OpenScene
+            | Purpose::SaveSceneAs
+            | Purpose::OpenMotion
+            | Purpose::SaveMotionScene => &["json"],
             Purpose::ExportGlb => &["glb"],
             Purpose::ImportGltf => &["glb", "gltf"],
             Purpose::ExportBvh => &["bvh"],

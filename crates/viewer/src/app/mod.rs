@@ -987,11 +987,12 @@ impl MannequinApp {
         if ui.ctx().input(|i| !i.raw.hovered_files.is_empty()) {
             paint_drop_hint(ui.ctx());
         }
-        self.solve.step(
-            &mut self.world,
-            &mut self.messages,
-            self.view.drag.is_some(),
-        );
+        // A motion target's drag re-plans the motion, not the posture.
+        let posing = self
+            .view
+            .drag
+            .is_some_and(|d| !matches!(d.handle, HandleId::MotionTarget(_)));
+        self.solve.step(&mut self.world, &mut self.messages, posing);
         self.refresh_scene();
         self.panels.files.update_title(ui.ctx(), self.edits.dirty());
         self.exit_and_screenshot(ui.ctx());
@@ -1074,6 +1075,14 @@ impl MannequinApp {
                 self.open_osim_coordinates(&p);
             }
             Some(files::Request::Chosen(Purpose::SaveOsimSto, p)) => self.save_osim_storages(&p),
+            Some(files::Request::Chosen(Purpose::SaveMotionScene, p)) => {
+                match self.panels.motion.save_scene(&p) {
+                    Ok(()) => self.messages.notice(format!("saved {}", p.display())),
+                    Err(e) => self
+                        .messages
+                        .report(format!("cannot save {}: {e}", p.display())),
+                }
+            }
             Some(files::Request::Chosen(Purpose::Screenshot, p)) => {
                 self.shell.screenshot_path = p.display().to_string();
                 self.shell.pending_screenshot = Some(p);
@@ -1248,7 +1257,11 @@ impl MannequinApp {
                     ui.separator();
                     panels.stress.section_ui(ui, &mut cx);
                 }
-                Tab::Motion => self.panels.motion.controls_ui(ui),
+                Tab::Motion => {
+                    if let Some((purpose, start)) = self.panels.motion.controls_ui(ui) {
+                        self.panels.files.open_dialog(purpose, &start);
+                    }
+                }
                 Tab::OpenSim => {
                     let dialog = {
                         let (panels, mut cx) = self.parts();
@@ -1363,16 +1376,24 @@ impl MannequinApp {
             && let Some(origin) = press_origin
             && let Some(handle) = v.pick(origin)
         {
-            self.edits.record(self.world.snapshot());
             self.panels.motion.playing = false;
             let target = match handle {
                 HandleId::HotPoint(i) => {
+                    self.edits.record(self.world.snapshot());
                     if !self.world.hot_points[i].pinned {
                         self.world.set_pinned(i, true);
                     }
                     self.world.hot_points[i].target.as_vec3()
                 }
-                HandleId::LookAt => self.world.settings.look_at.as_vec3(),
+                HandleId::LookAt => {
+                    self.edits.record(self.world.snapshot());
+                    self.world.settings.look_at.as_vec3()
+                }
+                HandleId::MotionTarget(i) => self
+                    .overlays
+                    .motion_targets
+                    .get(i)
+                    .map_or(Vec3::ZERO, |t| t.position),
             };
             let normal = v.camera.forward();
             let (x, y) = v.ndc(origin);
@@ -1387,7 +1408,9 @@ impl MannequinApp {
                 plane_normal: normal,
                 offset: target - hit,
             });
-            self.solve.request();
+            if !matches!(handle, HandleId::MotionTarget(_)) {
+                self.solve.request();
+            }
         }
         if let Some(d) = v.drag {
             if let Some(p) = response.interact_pointer_pos() {
@@ -1397,15 +1420,26 @@ impl MannequinApp {
                     let target = (ray.at(t) + d.offset).as_dvec3();
                     if target.is_finite() {
                         match d.handle {
-                            HandleId::HotPoint(i) => self.world.drag_target(i, target),
-                            HandleId::LookAt => self.world.settings.look_at = target,
+                            HandleId::HotPoint(i) => {
+                                self.world.drag_target(i, target);
+                                self.solve.request();
+                            }
+                            HandleId::LookAt => {
+                                self.world.settings.look_at = target;
+                                self.solve.request();
+                            }
+                            HandleId::MotionTarget(i) => {
+                                self.panels.motion.drag_target(i, target);
+                            }
                         }
-                        self.solve.request();
                     }
                 }
             }
             if response.drag_stopped() || !response.dragged() {
                 v.drag = None;
+                if matches!(d.handle, HandleId::MotionTarget(_)) {
+                    self.panels.motion.drag_released();
+                }
             }
         } else {
             let delta = response.drag_delta();
@@ -1479,6 +1513,11 @@ impl MannequinApp {
                 world.hot_points[i].label.as_str(),
             )),
             Some(HandleId::LookAt) => Some((world.settings.look_at, "look-at target")),
+            Some(HandleId::MotionTarget(i)) => self
+                .overlays
+                .motion_targets
+                .get(i)
+                .map(|t| (t.position.as_dvec3(), t.label.as_str())),
             None => None,
         };
         if let Some((at, text)) = labelled
@@ -1503,17 +1542,21 @@ pub fn pick_handle(
     radius: f32,
     to_screen: impl Fn(Vec3) -> Option<Pos2>,
 ) -> Option<HandleId> {
-    let mut best: Option<(HandleId, f32)> = None;
+    // A motion's targets first: at the end of a motion the hand's hot point sits on the end
+    // target, and the motion shown is what a drag there means to edit.
+    let mut best: Option<(HandleId, f32, bool)> = None;
     for h in handles {
         let Some(p) = to_screen(h.position) else {
             continue;
         };
         let d = p.distance(pointer);
-        if d <= radius && best.is_none_or(|(_, bd)| d < bd) {
-            best = Some((h.id, d));
+        let motion = matches!(h.id, HandleId::MotionTarget(_));
+        let better = best.is_none_or(|(_, bd, bm)| (motion && !bm) || (motion == bm && d < bd));
+        if d <= radius && better {
+            best = Some((h.id, d, motion));
         }
     }
-    best.map(|(i, _)| i)
+    best.map(|(i, _, _)| i)
 }
 
 /// While files are dragged over the window: a hint over everything.
@@ -1627,6 +1670,21 @@ mod tests {
         assert_eq!(
             pick_handle(&handles, Pos2::new(15.0, 9.0), 5.0, to_screen),
             None
+        );
+        // A motion's target wins over a nearer hot point within the radius.
+        let mut with_target = handles.to_vec();
+        with_target.push(HandleView {
+            id: HandleId::MotionTarget(0),
+            position: Vec3::new(13.0, 0.0, 0.0),
+            ..handles[0].clone()
+        });
+        assert_eq!(
+            pick_handle(&with_target, Pos2::new(11.0, 0.0), 5.0, to_screen),
+            Some(HandleId::MotionTarget(0))
+        );
+        assert_eq!(
+            pick_handle(&with_target, Pos2::new(1.0, 0.0), 5.0, to_screen),
+            Some(HandleId::HotPoint(0))
         );
     }
 

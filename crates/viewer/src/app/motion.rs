@@ -4,22 +4,46 @@
 //! timeline, and its torque profiles are plotted (egui_plot) with a cursor at the current
 //! time.
 //!
+//! Its via points and end hand targets are handles in the viewport: dragging one re-plans the
+//! motion on the worker thread while the mouse moves ([`optim::motion::scene::MotionSession`],
+//! warm from the last motion with the solver's state; the latest edit wins: a re-plan that a
+//! newer edit overtakes stops at its next iteration and the next starts from where it got).
+//! When the drag ends, the edited scene is solved cold, as `mannequin motion` solves it once
+//! saved, so that the motion shown is the one the scene file gives everywhere.
+//!
 //! The motion model is a reduction of the full body (the 21-DOF upper body); playback puts its
 //! DOF, by name, on the full body, every other DOF at zero (the reference standing posture,
 //! as the reduction locks them).
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use eframe::egui;
-use optim::motion::scene::MotionScene;
-use optim::motion::{MotionProgress, default_sqp_options, solve_motion_cancellable};
+use glam::{DVec3, Vec3};
+use optim::motion::scene::{MotionEdit, MotionEnd, MotionScene, MotionSession};
+use optim::motion::{MotionProgress, MotionSolution, default_sqp_options};
 use optim::scene::BodySpec;
+use skeleton::Model;
+use skeleton::kinematics::forward_kinematics;
 use stage::export::MotionClip;
 
 use super::Ctx;
+use super::file_dialog::Purpose;
 use super::jobs::Job;
+use crate::extract::{MotionTargetKind, MotionTargetView};
+
+/// How a motion was solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolveKind {
+    /// A cold solve of the scene file (Predict motion).
+    Cold,
+    /// A warm re-plan after an edit, while dragging.
+    Replanned,
+    /// The cold solve of the edited scene after a drag ended (what the saved scene gives).
+    EditedCold,
+}
 
 /// A motion predicted in the app: the clip on the full body (the motion model's DOF by name,
 /// every other DOF at zero, their torques per frame) with the solve's report.
@@ -37,12 +61,93 @@ pub struct PredictedMotion {
     pub iterations: usize,
     /// Metabolic energy (J).
     pub energy_j: f64,
+    /// The objective minimised (J for metabolic energy: its smoothed absolute values).
+    pub objective: f64,
     /// Largest constraint violation.
     pub max_violation: f64,
     /// Solve time (s).
     pub secs: f64,
     /// The mass carried through the motion (the scene's `load`), drawn during playback.
     pub load: Option<optim::motion::scene::MotionLoadSpec>,
+    /// How it was solved.
+    pub kind: SolveKind,
+    /// The path of the edited body point (the first via point's, else an end target's) on
+    /// the clip's frames (world, m); empty without one.
+    pub path: Vec<Vec3>,
+}
+
+/// What a motion job ends with: the session back (for the next re-plan), the full body it
+/// plays on, the edit revision it includes and the motion or the error.
+#[derive(Debug)]
+struct Solved {
+    session: Option<MotionSession>,
+    body: Option<Arc<Model>>,
+    revision: u64,
+    motion: Result<PredictedMotion, String>,
+}
+
+/// The full body of the motion scene (every DOF the motion model locks stays at zero).
+fn full_body(scene: &MotionScene) -> Result<Model, String> {
+    scene
+        .anthropometry
+        .anthropometry()
+        .map_err(|e| e.to_string())
+        .and_then(|a| skeleton::body::build_body(&a).map_err(|e| e.to_string()))
+}
+
+/// The motion of `sol` on the full body `model`.
+fn predicted(
+    path: &Path,
+    scene: &MotionScene,
+    model: &Model,
+    sol: MotionSolution,
+    kind: SolveKind,
+) -> Result<PredictedMotion, String> {
+    let tr = sol.trajectory;
+    let clip = MotionClip::from_named(
+        model,
+        &model.zero_posture(),
+        &tr.dof_names,
+        &tr.times_s,
+        &tr.q,
+    )
+    .and_then(|c| c.with_torques(tr.torques_nm))
+    .map_err(|e| format!("motion of {}: {e}", path.display()))?;
+    // The path of the point an edit moves.
+    let point = scene
+        .via
+        .first()
+        .map(|v| &v.at.at)
+        .or(scene.final_.hand.as_ref().map(|h| &h.at))
+        .or(scene.initial.hand.as_ref().map(|h| &h.at))
+        .and_then(|at| at.resolve(model).ok());
+    let mut drawn = Vec::new();
+    if let Some(p) = point {
+        let mut data = skeleton::Data::new(model);
+        for q in &clip.frames {
+            if forward_kinematics(model, &mut data, q).is_ok() {
+                drawn.push(
+                    data.world_from_joint[p.joint]
+                        .transform_point3(p.point_in_joint)
+                        .as_vec3(),
+                );
+            }
+        }
+    }
+    Ok(PredictedMotion {
+        source: path.to_path_buf(),
+        body: scene.anthropometry.clone(),
+        clip,
+        status: format!("{:?}", sol.report.status),
+        iterations: sol.report.iterations,
+        energy_j: tr.energy.total_j,
+        objective: sol.objective,
+        max_violation: sol.report.max_violation,
+        secs: sol.report.secs,
+        load: scene.load.clone(),
+        kind,
+        path: drawn,
+    })
 }
 
 /// Solves the motion scene at `path` (blocking) with the scene's iteration and time limits:
@@ -53,51 +158,81 @@ pub fn solve_clip(
     path: &Path,
     progress: &mut dyn FnMut(&MotionProgress) -> ControlFlow<()>,
 ) -> Result<PredictedMotion, String> {
+    solve_file(path, progress).and_then(|s| s.motion)
+}
+
+/// [`solve_clip`] with the session and the full body kept for re-plans.
+fn solve_file(
+    path: &Path,
+    progress: &mut dyn FnMut(&MotionProgress) -> ControlFlow<()>,
+) -> Result<Solved, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read motion scene {}: {e}", path.display()))?;
     let scene = MotionScene::from_json(&text).map_err(|e| format!("in {}: {e}", path.display()))?;
-    let mut compiled = scene
-        .compile()
-        .map_err(|e| format!("in {}: {e}", path.display()))?;
-    let sol = solve_motion_cancellable(&mut compiled.problem, compiled.options, progress)
-        .map_err(|e| format!("motion of {}: {e}", path.display()))?;
-    let tr = sol.trajectory;
-    // The full body the motion model reduces: every DOF it locks stays at zero.
-    let model = scene
-        .anthropometry
-        .anthropometry()
-        .map_err(|e| e.to_string())
-        .and_then(|a| skeleton::body::build_body(&a).map_err(|e| e.to_string()))
-        .map_err(|e| format!("in {}: {e}", path.display()))?;
-    let clip = MotionClip::from_named(
-        &model,
-        &model.zero_posture(),
-        &tr.dof_names,
-        &tr.times_s,
-        &tr.q,
-    )
-    .and_then(|c| c.with_torques(tr.torques_nm))
-    .map_err(|e| format!("motion of {}: {e}", path.display()))?;
-    Ok(PredictedMotion {
-        source: path.to_path_buf(),
-        body: scene.anthropometry.clone(),
-        clip,
-        status: format!("{:?}", sol.report.status),
-        iterations: sol.report.iterations,
-        energy_j: tr.energy.total_j,
-        max_violation: sol.report.max_violation,
-        secs: sol.report.secs,
-        load: scene.load.clone(),
+    let mut session =
+        MotionSession::new(scene).map_err(|e| format!("in {}: {e}", path.display()))?;
+    let model = full_body(session.scene()).map_err(|e| format!("in {}: {e}", path.display()))?;
+    let motion = session
+        .solve(progress)
+        .map_err(|e| format!("motion of {}: {e}", path.display()))
+        .and_then(|sol| predicted(path, session.scene(), &model, sol, SolveKind::Cold));
+    Ok(Solved {
+        session: Some(session),
+        body: Some(Arc::new(model)),
+        revision: 0,
+        motion,
     })
 }
 
-/// The app's motion state: the file to solve, a running job, the solved clip and playback.
+/// A target of the motion that a drag moves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionTarget {
+    /// The edit it makes (with the target's current position).
+    pub edit: MotionEdit,
+    /// Where it is (world, m).
+    pub position: DVec3,
+}
+
+impl MotionTarget {
+    fn moved_to(&self, p: DVec3) -> MotionEdit {
+        match self.edit {
+            MotionEdit::Via { index, .. } => MotionEdit::Via { index, target: p },
+            MotionEdit::EndTarget { end, .. } => MotionEdit::EndTarget { end, target: p },
+        }
+    }
+
+    fn view(&self) -> MotionTargetView {
+        let (kind, label) = match self.edit {
+            MotionEdit::Via { index, .. } => {
+                (MotionTargetKind::Via, format!("via point {}", index + 1))
+            }
+            MotionEdit::EndTarget {
+                end: MotionEnd::Initial,
+                ..
+            } => (MotionTargetKind::Initial, "start target".to_owned()),
+            MotionEdit::EndTarget {
+                end: MotionEnd::Final,
+                ..
+            } => (MotionTargetKind::Final, "end target".to_owned()),
+        };
+        MotionTargetView {
+            position: self.position.as_vec3(),
+            kind,
+            label,
+        }
+    }
+}
+
+/// The app's motion state: the file to solve, a running job, the solved clip and playback,
+/// the edited scene and its re-plans.
 #[derive(Debug)]
 pub struct MotionPanel {
     /// The motion scene file.
     pub path: String,
     /// The running solve, reporting each SQP iteration.
-    job: Option<Job<PredictedMotion, MotionProgress>>,
+    job: Option<Job<Solved, MotionProgress>>,
+    /// What the running job does.
+    job_kind: SolveKind,
     /// The solved motion.
     pub motion: Option<PredictedMotion>,
     /// Playback time (s).
@@ -113,6 +248,24 @@ pub struct MotionPanel {
     /// frame).
     frame_q: Vec<f64>,
     frame_tau: Vec<f64>,
+    /// The edited scene and its solver state, while no job holds it.
+    session: Option<MotionSession>,
+    /// The full body the motion plays on.
+    body: Option<Arc<Model>>,
+    /// The scene with every edit so far (what Save writes).
+    scene: Option<MotionScene>,
+    /// The draggable targets, where the user put them.
+    targets: Vec<MotionTarget>,
+    /// Edits not yet given to a re-plan (the latest per target).
+    pending: Vec<(usize, MotionEdit)>,
+    /// Edits made so far; a result that does not include the latest is not shown.
+    revision: u64,
+    /// The revision the running job includes.
+    job_revision: u64,
+    /// A drag ended: solve the edited scene cold once the re-plans are done.
+    final_wanted: bool,
+    /// The scene has edits that were not saved.
+    pub edited: bool,
 }
 
 impl Default for MotionPanel {
@@ -120,6 +273,7 @@ impl Default for MotionPanel {
         MotionPanel {
             path: "assets/scenes/lift-9kg.json".into(),
             job: None,
+            job_kind: SolveKind::Cold,
             motion: None,
             time_s: 0.0,
             playing: false,
@@ -128,6 +282,15 @@ impl Default for MotionPanel {
             last_tick: None,
             frame_q: Vec::new(),
             frame_tau: Vec::new(),
+            session: None,
+            body: None,
+            scene: None,
+            targets: Vec::new(),
+            pending: Vec::new(),
+            revision: 0,
+            job_revision: 0,
+            final_wanted: false,
+            edited: false,
         }
     }
 }
@@ -139,6 +302,8 @@ pub enum MotionEvent {
     None,
     /// A new clip arrived: show it from its start (the body may change).
     Loaded,
+    /// A re-planned clip arrived: show it at the current time.
+    Replanned,
     /// Show the clip at [`MotionPanel::time_s`].
     Show,
 }
@@ -163,15 +328,36 @@ impl MotionPanel {
         self.job.is_some()
     }
 
+    /// Whether a solve runs or edits wait for one (the motion shown is not yet the edited
+    /// scene's).
+    pub fn busy(&self) -> bool {
+        self.job.is_some() || !self.pending.is_empty() || self.final_wanted
+    }
+
+    /// What the running job does.
+    pub fn job_kind(&self) -> Option<SolveKind> {
+        self.job.as_ref().map(|_| self.job_kind)
+    }
+
     /// The latest report of a running solve.
     pub fn progress(&self) -> Option<MotionProgress> {
         self.job.as_ref().and_then(Job::progress)
     }
 
+    /// The targets a drag can move (via points, end hand targets), where they are now.
+    pub fn targets(&self) -> &[MotionTarget] {
+        &self.targets
+    }
+
+    /// The scene with its edits (what Save writes), once a motion was predicted.
+    pub fn scene(&self) -> Option<&MotionScene> {
+        self.scene.as_ref()
+    }
+
     /// Starts solving the motion scene at [`MotionPanel::path`] on a worker thread (a solve
-    /// already running is abandoned).
+    /// already running is abandoned, and so are the edits of the last scene).
     pub fn start(&mut self) {
-        self.cancel();
+        self.clear();
         let path = PathBuf::from(self.path.trim());
         let name = format!("the motion solver for {}", path.display());
         let spawned = Job::spawn(&name, move |cx| {
@@ -182,15 +368,170 @@ impl MotionPanel {
                 cx.report(*r);
                 ControlFlow::Continue(())
             };
-            solve_clip(&path, &mut progress)
+            solve_file(&path, &mut progress)
         });
-        match spawned {
+        self.spawned(spawned, SolveKind::Cold);
+    }
+
+    fn spawned(&mut self, job: std::io::Result<Job<Solved, MotionProgress>>, kind: SolveKind) {
+        match job {
             Ok(job) => {
                 self.job = Some(job);
+                self.job_kind = kind;
+                self.job_revision = self.revision;
                 self.error = None;
             }
             Err(e) => self.error = Some(format!("cannot start the motion solver: {e}")),
         }
+    }
+
+    /// Target `i` dragged to `position`: the handle follows at once and the motion is
+    /// re-planned (warm) as soon as the worker is free; a re-plan under way for an older
+    /// position stops at its next iteration.
+    pub fn drag_target(&mut self, i: usize, position: DVec3) {
+        let Some(t) = self.targets.get_mut(i) else {
+            return;
+        };
+        if !position.is_finite() || t.position == position {
+            return;
+        }
+        t.position = position;
+        let edit = t.moved_to(position);
+        t.edit = edit;
+        if let Some(scene) = &mut self.scene {
+            match edit {
+                MotionEdit::Via { index, target } => {
+                    if let Some(v) = scene.via.get_mut(index) {
+                        v.at.target = target;
+                    }
+                }
+                MotionEdit::EndTarget { end, target } => {
+                    let spec = match end {
+                        MotionEnd::Initial => &mut scene.initial,
+                        MotionEnd::Final => &mut scene.final_,
+                    };
+                    if let Some(h) = &mut spec.hand {
+                        h.target = target;
+                    }
+                }
+            }
+        }
+        self.pending.retain(|(k, _)| *k != i);
+        self.pending.push((i, edit));
+        self.revision += 1;
+        self.edited = true;
+        self.kick();
+    }
+
+    /// The drag of a target ended: once the re-plans are done, the edited scene is solved
+    /// cold (as `mannequin motion` solves the saved scene).
+    pub fn drag_released(&mut self) {
+        if self.revision > 0 {
+            self.final_wanted = true;
+            self.kick();
+        }
+    }
+
+    /// Gives the worker what is waiting: a re-plan of the pending edits, or the cold solve
+    /// after a drag; a running re-plan that a newer edit overtakes is asked to stop.
+    fn kick(&mut self) {
+        if let Some(job) = &self.job {
+            if self.job_kind != SolveKind::Cold && self.job_revision != self.revision {
+                job.cancel();
+            }
+            return;
+        }
+        let Some(mut session) = self.session.take() else {
+            return;
+        };
+        let Some(body) = self.body.clone() else {
+            self.session = Some(session);
+            return;
+        };
+        let path = PathBuf::from(self.path.trim());
+        let revision = self.revision;
+        if !self.pending.is_empty() {
+            let edits: Vec<MotionEdit> = self.pending.drain(..).map(|(_, e)| e).collect();
+            let spawned = Job::spawn("the motion re-planner", move |cx| {
+                let mut progress = |r: &MotionProgress| {
+                    if cx.cancelled() {
+                        return ControlFlow::Break(());
+                    }
+                    cx.report(*r);
+                    ControlFlow::Continue(())
+                };
+                let mut motion = Ok(());
+                for e in edits {
+                    if let Err(err) = session.apply(e) {
+                        motion = Err(err.to_string());
+                    }
+                }
+                let motion = motion.and_then(|()| {
+                    session
+                        .solve(&mut progress)
+                        .map_err(|e| e.to_string())
+                        .and_then(|sol| {
+                            predicted(&path, session.scene(), &body, sol, SolveKind::Replanned)
+                        })
+                });
+                Ok(Solved {
+                    session: Some(session),
+                    body: Some(body),
+                    revision,
+                    motion,
+                })
+            });
+            self.spawned(spawned, SolveKind::Replanned);
+        } else if self.final_wanted {
+            self.final_wanted = false;
+            let spawned = Job::spawn("the motion solver", move |cx| {
+                let mut progress = |r: &MotionProgress| {
+                    if cx.cancelled() {
+                        return ControlFlow::Break(());
+                    }
+                    cx.report(*r);
+                    ControlFlow::Continue(())
+                };
+                let mut cold = match MotionSession::new(session.scene().clone()) {
+                    Ok(c) => c,
+                    Err(e) => {
+                        return Ok(Solved {
+                            session: Some(session),
+                            body: Some(body),
+                            revision,
+                            motion: Err(e.to_string()),
+                        });
+                    }
+                };
+                let sol = cold.solve(&mut progress);
+                // Stopped by a newer edit: the warm session goes on from where it was.
+                let stopped = cx.cancelled();
+                let motion = sol.map_err(|e| e.to_string()).and_then(|sol| {
+                    predicted(&path, cold.scene(), &body, sol, SolveKind::EditedCold)
+                });
+                Ok(Solved {
+                    session: Some(if stopped { session } else { cold }),
+                    body: Some(body),
+                    revision,
+                    motion,
+                })
+            });
+            self.spawned(spawned, SolveKind::EditedCold);
+        } else {
+            self.session = Some(session);
+        }
+    }
+
+    /// Writes the edited scene to `path` (JSON, atomically).
+    pub fn save_scene(&mut self, path: &Path) -> Result<(), String> {
+        let Some(scene) = &self.scene else {
+            return Err("no motion scene to save: predict a motion first".into());
+        };
+        let text = serde_json::to_string_pretty(scene).map_err(|e| e.to_string())?;
+        stage::io::write_atomic(path, text.as_bytes()).map_err(|e| e.to_string())?;
+        self.path = path.display().to_string();
+        self.edited = false;
+        Ok(())
     }
 
     /// Play or pause (from the end, play starts again at the beginning).
@@ -204,7 +545,7 @@ impl MotionPanel {
     }
 
     /// Forgets the motion (another scene was opened): a running solve stops, the clip, its
-    /// timeline and plots go.
+    /// timeline and plots go, and so do the edited scene and its targets.
     pub fn clear(&mut self) {
         self.cancel();
         self.motion = None;
@@ -212,6 +553,12 @@ impl MotionPanel {
         self.time_s = 0.0;
         self.last_tick = None;
         self.error = None;
+        self.session = None;
+        self.scene = None;
+        self.targets.clear();
+        self.pending.clear();
+        self.final_wanted = false;
+        self.edited = false;
     }
 
     /// Whether the session shows a frame of the clip rather than a solved posture.
@@ -219,23 +566,67 @@ impl MotionPanel {
         self.motion.is_some()
     }
 
-    /// Stops a running solve (the worker ends at its next iteration; its result is dropped).
+    /// Stops a running solve (the worker ends at its next iteration; its result is dropped,
+    /// and with a re-plan the edited scene's solver state: Predict motion starts again).
     pub fn cancel(&mut self) {
         self.job = None;
+        if self.session.is_none() {
+            self.pending.clear();
+            self.final_wanted = false;
+        }
     }
 
-    /// Takes a finished solve; advances playback. Call once per frame.
+    /// Takes a finished solve, gives the worker what waits; advances playback. Call once per
+    /// frame.
     pub fn poll(&mut self) -> MotionEvent {
         let mut event = MotionEvent::None;
+        let kind = self.job_kind;
         match Job::take_finished(&mut self.job) {
-            Some(Ok(motion)) => {
-                self.motion = Some(motion);
-                self.time_s = 0.0;
-                self.playing = true;
-                self.last_tick = None;
-                event = MotionEvent::Loaded;
+            Some(Ok(solved)) => {
+                if solved.session.is_some() {
+                    self.session = solved.session;
+                }
+                if solved.body.is_some() {
+                    self.body = solved.body;
+                }
+                // A result that misses a later edit is not shown: the next re-plan follows.
+                let current = solved.revision == self.revision;
+                match solved.motion {
+                    Ok(motion) if current => {
+                        if kind == SolveKind::Cold {
+                            self.time_s = 0.0;
+                            self.playing = true;
+                            self.last_tick = None;
+                            event = MotionEvent::Loaded;
+                        } else {
+                            self.time_s = self.time_s.min(motion.clip.duration_s());
+                            event = MotionEvent::Replanned;
+                        }
+                        self.motion = Some(motion);
+                        self.error = None;
+                    }
+                    Ok(_) => {}
+                    Err(e) => self.error = Some(e),
+                }
+                if let Some(session) = &self.session
+                    && self.pending.is_empty()
+                    && current
+                {
+                    // The targets and the scene as solved (an edit that failed snaps back).
+                    self.scene = Some(session.scene().clone());
+                    self.targets = session
+                        .edit_targets()
+                        .into_iter()
+                        .map(|(edit, position)| MotionTarget { edit, position })
+                        .collect();
+                }
+                self.kick();
             }
-            Some(Err(e)) => self.error = Some(e),
+            Some(Err(e)) => {
+                self.error = Some(e);
+                self.pending.clear();
+                self.final_wanted = false;
+            }
             None => {}
         }
         if self.playing
@@ -259,18 +650,22 @@ impl MotionPanel {
         event
     }
 
-    /// Whether the panel needs frames (a solve runs or playback plays).
+    /// Whether the panel needs frames (a solve runs, edits wait or playback plays).
     pub fn animating(&self) -> bool {
-        self.running() || self.playing
+        self.busy() || self.playing
     }
 
-    /// The side panel's widgets: the scene file, predict/cancel, the progress bar, errors.
-    pub fn controls_ui(&mut self, ui: &mut egui::Ui) {
+    /// The side panel's widgets: the scene file, predict/cancel, the progress bar, errors,
+    /// saving the edited scene. Returns a file dialog to open.
+    pub fn controls_ui(&mut self, ui: &mut egui::Ui) -> Option<(Purpose, PathBuf)> {
+        let mut dialog = None;
         ui.strong("Motion prediction");
         ui.label(
             egui::RichText::new(
                 "A motion scene (the format of `mannequin motion`): the motion minimising \
-                 metabolic energy between its end postures, played on the avatar.",
+                 metabolic energy between its end postures, played on the avatar. Drag its \
+                 via points and end targets in the viewport: the motion is re-planned while \
+                 you drag.",
             )
             .small(),
         );
@@ -292,20 +687,39 @@ impl MotionPanel {
             {
                 self.start();
             }
+            if self.scene.is_some() {
+                let label = if self.edited {
+                    "Save motion scene... *"
+                } else {
+                    "Save motion scene..."
+                };
+                if ui
+                    .button(label)
+                    .on_hover_text("Save the scene with its moved targets (JSON)")
+                    .clicked()
+                {
+                    dialog = Some((Purpose::SaveMotionScene, PathBuf::from(self.path.trim())));
+                }
+            }
         });
         if let Some(job) = &self.job {
+            let what = match self.job_kind {
+                SolveKind::Cold => "",
+                SolveKind::Replanned => "re-planning (warm) · ",
+                SolveKind::EditedCold => "the edited scene, cold · ",
+            };
             let (it, text) = match job.progress() {
                 Some(p) => (
                     p.iteration,
                     format!(
-                        "iteration {} · {:.1} J · violation {:.1e} · {:.1} s",
+                        "{what}iteration {} · {:.1} J · violation {:.1e} · {:.2} s",
                         p.iteration, p.objective, p.max_violation, p.elapsed_s
                     ),
                 ),
                 None => (
                     0,
                     format!(
-                        "posture prediction of the end postures · {:.1} s",
+                        "{what}posture prediction of the end postures · {:.1} s",
                         job.elapsed_s()
                     ),
                 ),
@@ -326,13 +740,31 @@ impl MotionPanel {
                     .weak(),
             );
         }
+        dialog
     }
 
     /// Per frame: a finished solve is loaded (the body changes to the motion's), playback
-    /// advances and shows its frame.
+    /// advances and shows its frame; the targets and the hand path go to the overlays.
     pub(super) fn update(&mut self, cx: &mut Ctx) {
         let event = self.poll();
         self.apply(event, cx);
+        let targets = &mut cx.overlays.motion_targets;
+        if targets.len() != self.targets.len()
+            || targets
+                .iter()
+                .zip(&self.targets)
+                .any(|(v, t)| v.position != t.position.as_vec3())
+        {
+            *targets = self.targets.iter().map(MotionTarget::view).collect();
+        }
+        let path = self
+            .motion
+            .as_ref()
+            .map(|m| m.path.as_slice())
+            .unwrap_or(&[]);
+        if cx.overlays.motion_path.as_slice() != path {
+            cx.overlays.motion_path = path.to_vec();
+        }
     }
 
     /// Shows what `event` asks for on the session.
@@ -358,12 +790,12 @@ impl MotionPanel {
                     .and_then(|l| l.at.resolve(&cx.world.model).ok().map(|p| (p, l.mass_kg)));
                 self.show_time(cx);
             }
-            MotionEvent::Show => self.show_time(cx),
+            MotionEvent::Replanned | MotionEvent::Show => self.show_time(cx),
         }
     }
 
-    /// Shows the clip at [`MotionPanel::time_s`] on the session (the drag and the solver
-    /// stop).
+    /// Shows the clip at [`MotionPanel::time_s`] on the session (a hot-point drag and the
+    /// posture solver stop; a motion target's drag goes on).
     pub(super) fn show_time(&mut self, cx: &mut Ctx) {
         let Some(PredictedMotion { clip, .. }) = &self.motion else {
             return;
@@ -379,7 +811,12 @@ impl MotionPanel {
         {
             cx.report(e);
         }
-        cx.view.drag = None;
+        if !matches!(
+            cx.view.drag.map(|d| d.handle),
+            Some(crate::extract::HandleId::MotionTarget(_))
+        ) {
+            cx.view.drag = None;
+        }
         cx.solve.needs_solve = false;
     }
 
@@ -432,12 +869,22 @@ impl MotionPanel {
             ui.add(
                 egui::Label::new(
                     egui::RichText::new(format!(
-                        "{} · {} it · {:.0} J · {:.2} s solve · {} DOF · {source}",
+                        "{} · {} it · {:.1} J · {:.0} ms {} · {} DOF · {source}{}",
                         motion.status,
                         motion.iterations,
                         motion.energy_j,
-                        motion.secs,
+                        motion.secs * 1e3,
+                        match motion.kind {
+                            SolveKind::Cold => "solve",
+                            SolveKind::Replanned => "warm re-plan",
+                            SolveKind::EditedCold => "cold solve of the edited scene",
+                        },
                         clip.dof_names.len(),
+                        if self.edited {
+                            " (edited, unsaved)"
+                        } else {
+                            ""
+                        },
                     ))
                     .small(),
                 )

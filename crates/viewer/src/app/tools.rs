@@ -155,7 +155,7 @@ impl Tools {
         {
             match cx.view.pick(p) {
                 Some(HandleId::HotPoint(i)) => self.selected = Some(i),
-                Some(HandleId::LookAt) => self.selected = None,
+                Some(HandleId::LookAt | HandleId::MotionTarget(_)) => self.selected = None,
                 None if self.click_adds => {
                     let (x, y) = cx.view.ndc(p);
                     let ray = cx.view.camera.ray(x, y, cx.view.rect.aspect_ratio());

@@ -7,6 +7,7 @@ mod render;
 mod scene_objects;
 mod ui;
 mod ui_files;
+mod ui_motion;
 mod ui_opensim;
 mod ui_picking;
 mod ui_tools;

@@ -62,6 +62,9 @@ fn lifted_arm_motion(app: &MannequinApp) -> PredictedMotion {
         max_violation: 0.0,
         secs: 0.0,
         load: None,
+        objective: 0.0,
+        kind: viewer::app::motion::SolveKind::Cold,
+        path: Vec::new(),
     }
 }
 
