@@ -562,13 +562,9 @@ pub struct MotionProblem {
     qdd: Vec<f64>,
     tau: Vec<f64>,
     lse: Vec<f64>,
-    mass: Vec<f64>,
-    dq: Vec<f64>,
-    dqd: Vec<f64>,
-    tp: Vec<f64>,
-    tm: Vec<f64>,
     qbuf: Vec<f64>,
-    qdbuf: Vec<f64>,
+    /// The partial derivatives of the torques at one grid point, and their workspace.
+    partials: Partials,
     phi_tau: Vec<f64>,
     phi_qd: Vec<f64>,
     jac3: Vec<DVec3>,
@@ -578,6 +574,11 @@ pub struct MotionProblem {
     /// (`nv + p`) of the inequalities, constant 1 until it is constrained, so that the
     /// dimensions never change, not even when the end postures do.
     candidates: Vec<(usize, usize)>,
+    /// The DOF that move one sphere of pair `p` and not the other (a DOF that moves both
+    /// moves them rigidly together and leaves their distance): `pair_dofs[pair_dof_start[p]..
+    /// pair_dof_start[p + 1]]`.
+    pair_dofs: Vec<usize>,
+    pair_dof_start: Vec<usize>,
     /// Whether each pair is apart at both end postures (only those can be constrained).
     eligible: Vec<bool>,
     /// Whether each pair is constrained (only eligible ones are).
@@ -587,9 +588,8 @@ pub struct MotionProblem {
     collision_basis: Vec<BasisAt>,
     /// Sphere centres on the collision grid (world), `n_collision_grid x n_spheres`.
     sphere_pos: Vec<DVec3>,
-    /// Jacobians of the sphere centres at one grid point, `n_spheres x nv`.
-    sphere_jac: Vec<DVec3>,
-    sphere_used: Vec<bool>,
+    /// The collision rows' workspace (its own, so that they are built beside the torques').
+    coll: CollisionScratch,
     /// Softmax weight times `d r / d |d|^2` of every pair and grid point, `n_grid x n_pairs`.
     col_w: Vec<f64>,
     last_energy: EnergyBreakdown,
@@ -597,7 +597,56 @@ pub struct MotionProblem {
     pub use_diagonal: bool,
     /// How `d tau / d q` and `d tau / d qd` are computed. Default analytic.
     pub derivatives: TorqueDerivatives,
+}
+
+/// The partial derivatives of RNEA at one grid point (`mass = d tau/d qdd`,
+/// `dqd = d tau/d qd`, `dq = d tau/d q`, column-major by input: `d[j * n + i] = d tau_i / d x_j`)
+/// and their workspace.
+#[derive(Debug, Clone)]
+struct Partials {
+    data: Data,
     der: RneaDerivatives,
+    mass: Vec<f64>,
+    dq: Vec<f64>,
+    dqd: Vec<f64>,
+    tp: Vec<f64>,
+    tm: Vec<f64>,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+}
+
+/// The workspace of the collision rows of the inequality Jacobian.
+#[derive(Debug, Clone)]
+struct CollisionScratch {
+    data: Data,
+    q: Vec<f64>,
+    /// Jacobians of the sphere centres at one grid point, `n_spheres x nv`.
+    jac: Vec<DVec3>,
+    used: Vec<bool>,
+}
+
+/// The sizes of a motion problem: DOF, control points per joint, free ones, tied ones.
+#[derive(Debug, Clone, Copy)]
+struct Dims {
+    n: usize,
+    nc: usize,
+    nf: usize,
+    tie: usize,
+}
+
+/// The free control points a basis at a grid point weighs: (column offset, the basis
+/// values and its two derivatives), at most four.
+fn free_points(b: &BasisAt, d: Dims) -> ([(usize, [f64; 3]); 4], usize) {
+    let mut free = [(0usize, [0.0f64; 3]); 4];
+    let mut nfree = 0;
+    for c in 0..4 {
+        let cc = b.first + c;
+        if (d.tie..d.nc - d.tie).contains(&cc) {
+            free[nfree] = (cc - d.tie, [b.n[0][c], b.n[1][c], b.n[2][c]]);
+            nfree += 1;
+        }
+    }
+    (free, nfree)
 }
 
 /// How [`MotionProblem`] computes the partial derivatives `d tau / d q` and `d tau / d qd` of
@@ -793,31 +842,41 @@ impl MotionProblem {
             qdd: vec![0.0; nk * n],
             tau: vec![0.0; nk * n],
             lse: vec![0.0; nk * n],
-            mass: vec![0.0; n * n],
-            dq: vec![0.0; n * n],
-            dqd: vec![0.0; n * n],
-            tp: vec![0.0; n],
-            tm: vec![0.0; n],
             qbuf: vec![0.0; n],
-            qdbuf: vec![0.0; n],
+            partials: Partials {
+                data: Data::new(&model),
+                der: RneaDerivatives::new(&model),
+                mass: vec![0.0; n * n],
+                dq: vec![0.0; n * n],
+                dqd: vec![0.0; n * n],
+                tp: vec![0.0; n],
+                tm: vec![0.0; n],
+                q: vec![0.0; n],
+                qd: vec![0.0; n],
+            },
             phi_tau: vec![0.0; n],
             phi_qd: vec![0.0; n],
             jac3: vec![DVec3::ZERO; n],
             jac_tau_t: vec![0.0; n * n * (nc - 2 * tie)],
             candidates: Vec::new(),
+            pair_dofs: Vec::new(),
+            pair_dof_start: Vec::new(),
             eligible: Vec::new(),
             active: Vec::new(),
             collision_basis: (0..2 * nk - 1)
                 .map(|i| spline.basis(spec.duration_s * i as f64 / (2 * nk - 2).max(1) as f64))
                 .collect(),
             sphere_pos: vec![DVec3::ZERO; (2 * nk - 1) * spec.spheres.len()],
-            sphere_jac: vec![DVec3::ZERO; n * spec.spheres.len()],
-            sphere_used: vec![false; spec.spheres.len()],
+            coll: CollisionScratch {
+                data: Data::new(&model),
+                q: vec![0.0; n],
+                jac: vec![DVec3::ZERO; n * spec.spheres.len()],
+                used: vec![false; spec.spheres.len()],
+            },
             col_w: Vec::new(),
             last_energy: EnergyBreakdown::default(),
             use_diagonal: true,
             derivatives: TorqueDerivatives::Analytic,
-            der: RneaDerivatives::new(&model),
             spline,
             model,
             spec,
@@ -967,6 +1026,21 @@ impl MotionProblem {
             self.candidates = self.spec.collision_pairs.clone();
             self.active = vec![false; self.candidates.len()];
             self.col_w = vec![0.0; self.collision_basis.len() * self.candidates.len()];
+            let moves = |sphere: usize, dof: usize| {
+                self.spec.spheres[sphere]
+                    .joint
+                    .is_some_and(|j| self.model.is_ancestor_or_self(dof, j))
+            };
+            self.pair_dofs.clear();
+            self.pair_dof_start = vec![0];
+            for &(a, b) in &self.candidates {
+                for dof in 0..self.n {
+                    if moves(a, dof) != moves(b, dof) {
+                        self.pair_dofs.push(dof);
+                    }
+                }
+                self.pair_dof_start.push(self.pair_dofs.len());
+            }
         }
         let margin = self.spec.collision_margin_m;
         self.eligible = self
@@ -1040,83 +1114,6 @@ impl MotionProblem {
             }
             out[p] = 1.0 - (rmax + sum.ln() / beta);
         }
-    }
-
-    /// Adds the collision rows of the inequality Jacobian (rows `nv..`, forward kinematics
-    /// redone at each collision-grid point where a pair has weight).
-    fn collision_jacobian(&mut self, jac_ineq: &mut [f64]) -> Result<(), SkeletonError> {
-        let (n, nc, nf, tie) = (self.n, self.nc, self.nf, self.tie);
-        let nx = n * nf;
-        let ns = self.spec.spheres.len();
-        let np = self.candidates.len();
-        for k in 0..self.collision_basis.len() {
-            let w = &self.col_w[k * np..(k + 1) * np];
-            if w.iter().all(|v| *v == 0.0) {
-                continue;
-            }
-            self.sphere_used.fill(false);
-            for (p, &(a, b)) in self.candidates.iter().enumerate() {
-                if w[p] != 0.0 {
-                    self.sphere_used[a] = true;
-                    self.sphere_used[b] = true;
-                }
-            }
-            let b = self.collision_basis[k];
-            // The free control points this grid point depends on: (column offset, weight).
-            let mut free = [(0usize, 0.0f64); 4];
-            let mut nfree = 0;
-            for c in 0..4 {
-                let cc = b.first + c;
-                if (tie..nc - tie).contains(&cc) {
-                    free[nfree] = (cc - tie, b.n[0][c]);
-                    nfree += 1;
-                }
-            }
-            let free = &free[..nfree];
-            if free.is_empty() {
-                continue;
-            }
-            for j in 0..n {
-                self.qbuf[j] = b.apply(&self.ctrl[j * nc..(j + 1) * nc])[0];
-            }
-            forward_kinematics(&self.model, &mut self.data, &self.qbuf)?;
-            for s in 0..ns {
-                if !self.sphere_used[s] {
-                    continue;
-                }
-                let cols = &mut self.sphere_jac[s * n..(s + 1) * n];
-                match self.spec.spheres[s].joint {
-                    Some(j) => {
-                        point_jacobian(
-                            &self.model,
-                            &self.data,
-                            j,
-                            self.spec.spheres[s].center,
-                            cols,
-                        );
-                    }
-                    None => cols.fill(DVec3::ZERO),
-                }
-            }
-            for (p, &(sa, sb)) in self.candidates.iter().enumerate() {
-                let wp = self.col_w[k * np + p];
-                if wp == 0.0 {
-                    continue;
-                }
-                // d c_p = -w d|d|^2, d|d|^2 / d q_j = 2 d . (J_a - J_b).
-                let d2 = 2.0 * wp * (self.sphere_pos[k * ns + sa] - self.sphere_pos[k * ns + sb]);
-                let row = &mut jac_ineq[(n + p) * nx..(n + p + 1) * nx];
-                let ja = &self.sphere_jac[sa * n..(sa + 1) * n];
-                let jb = &self.sphere_jac[sb * n..(sb + 1) * n];
-                for ((a, b), cols) in ja.iter().zip(jb).zip(row.chunks_exact_mut(nf)) {
-                    let g = d2.dot(*a - *b);
-                    for &(off, w) in free {
-                        cols[off] -= g * w;
-                    }
-                }
-            }
-        }
-        Ok(())
     }
 
     /// The model with the load added (the one whose torques are computed).
@@ -1266,29 +1263,6 @@ impl MotionProblem {
         }
     }
 
-    /// Partial derivatives of the integrand at grid point `k` into `phi_tau`, `phi_qd`.
-    fn integrand_partials(&mut self, k: usize) {
-        let n = self.n;
-        match self.spec.objective {
-            MotionObjective::MetabolicEnergy(p) => {
-                for i in 0..n {
-                    let t = self.tau[k * n + i];
-                    let v = self.qd[k * n + i];
-                    let (_, dp) = smooth_abs(t * v, p.power_smoothing_w);
-                    let (_, dh) = smooth_abs(t, p.torque_smoothing_nm);
-                    self.phi_tau[i] = dp * v + p.heat_rate * dh;
-                    self.phi_qd[i] = dp * t;
-                }
-            }
-            MotionObjective::TorqueSquared => {
-                for i in 0..n {
-                    self.phi_tau[i] = 2.0 * self.tau[k * n + i];
-                    self.phi_qd[i] = 0.0;
-                }
-            }
-        }
-    }
-
     /// Torque-limit constraint values `1 - smax_k r_ik` (length `nv`) from the last
     /// evaluation; leaves the softmax weights times `dr/dtau` in `lse`.
     fn torque_limit_constraints(&mut self, out: &mut [f64]) {
@@ -1313,89 +1287,6 @@ impl MotionProblem {
             }
             out[i] = 1.0 - (rmax + sum.ln() / beta);
         }
-    }
-
-    /// Partial derivatives of RNEA at grid point `k` (forward kinematics is redone):
-    /// `mass = d tau/d qdd`, `dqd = d tau/d qd`, `dq = d tau/d q`, column-major by input
-    /// (`d[j * n + i] = d tau_i / d x_j`).
-    fn rnea_partials(&mut self, k: usize) -> Result<(), SkeletonError> {
-        let n = self.n;
-        let r = k * n..(k + 1) * n;
-        self.qbuf.copy_from_slice(&self.q[r.clone()]);
-        self.qdbuf.copy_from_slice(&self.qd[r.clone()]);
-        let qdd = &self.qdd[r];
-        let model = &self.model;
-        let data = &mut self.data;
-        forward_kinematics(model, data, &self.qbuf)?;
-        // M is symmetric: row-major and column-major agree.
-        crba(model, data, &mut self.mass)?;
-        if self.derivatives == TorqueDerivatives::Analytic {
-            rnea_derivatives(
-                model,
-                data,
-                &self.qbuf,
-                &self.qdbuf,
-                qdd,
-                &[],
-                &mut self.tp,
-                &mut self.der,
-            )?;
-            self.dq.copy_from_slice(&self.der.dtau_dq);
-            self.dqd.copy_from_slice(&self.der.dtau_dqd);
-            return Ok(());
-        }
-        if self.derivatives == TorqueDerivatives::CentralDifferences {
-            for j in 0..n {
-                let v = self.qdbuf[j];
-                self.qdbuf[j] = v + FD_STEP_QD;
-                rnea(model, data, &self.qbuf, &self.qdbuf, qdd, &[], &mut self.tp)?;
-                self.qdbuf[j] = v - FD_STEP_QD;
-                rnea(model, data, &self.qbuf, &self.qdbuf, qdd, &[], &mut self.tm)?;
-                self.qdbuf[j] = v;
-                for i in 0..n {
-                    self.dqd[j * n + i] = (self.tp[i] - self.tm[i]) / (2.0 * FD_STEP_QD);
-                }
-            }
-            for j in 0..n {
-                let v = self.qbuf[j];
-                self.qbuf[j] = v + FD_STEP_Q;
-                forward_kinematics(model, data, &self.qbuf)?;
-                rnea(model, data, &self.qbuf, &self.qdbuf, qdd, &[], &mut self.tp)?;
-                self.qbuf[j] = v - FD_STEP_Q;
-                forward_kinematics(model, data, &self.qbuf)?;
-                rnea(model, data, &self.qbuf, &self.qdbuf, qdd, &[], &mut self.tm)?;
-                self.qbuf[j] = v;
-                let step = (v + FD_STEP_Q) - (v - FD_STEP_Q);
-                for i in 0..n {
-                    self.dq[j * n + i] = (self.tp[i] - self.tm[i]) / step;
-                }
-            }
-            return Ok(());
-        }
-        // Forward differences from the torques of the grid point.
-        let tau0 = &self.tau[k * n..(k + 1) * n];
-        for j in 0..n {
-            let v = self.qdbuf[j];
-            self.qdbuf[j] = v + FD_STEP_QD_FORWARD;
-            rnea(model, data, &self.qbuf, &self.qdbuf, qdd, &[], &mut self.tp)?;
-            let step = (v + FD_STEP_QD_FORWARD) - v;
-            self.qdbuf[j] = v;
-            for i in 0..n {
-                self.dqd[j * n + i] = (self.tp[i] - tau0[i]) / step;
-            }
-        }
-        for j in 0..n {
-            let v = self.qbuf[j];
-            self.qbuf[j] = v + FD_STEP_Q_FORWARD;
-            let step = (v + FD_STEP_Q_FORWARD) - v;
-            forward_kinematics(model, data, &self.qbuf)?;
-            rnea(model, data, &self.qbuf, &self.qdbuf, qdd, &[], &mut self.tp)?;
-            self.qbuf[j] = v;
-            for i in 0..n {
-                self.dq[j * n + i] = (self.tp[i] - tau0[i]) / step;
-            }
-        }
-        Ok(())
     }
 
     /// Evaluates everything; `Err` leaves non-finite values for the solver.
@@ -1458,57 +1349,67 @@ impl MotionProblem {
         if !want_derivatives {
             return Ok(());
         }
-        // The torque-limit rows accumulate transposed (`jac_tau_t[xi * n + i]`), so that the
-        // inner loop runs over the joints `i` with unit stride.
-        self.jac_tau_t.fill(0.0);
-        for k in 0..self.times.len() {
-            let b = self.basis[k];
-            let mut free = [(0usize, [0.0f64; 3]); 4];
-            let mut nfree = 0;
-            for c in 0..4 {
-                let cc = b.first + c;
-                if (tie..nc - tie).contains(&cc) {
-                    free[nfree] = (cc - tie, [b.n[0][c], b.n[1][c], b.n[2][c]]);
-                    nfree += 1;
-                }
-            }
-            if nfree == 0 {
-                continue;
-            }
-            let free = &free[..nfree];
-            self.rnea_partials(k)?;
-            self.integrand_partials(k);
-            let w = self.weights[k] * self.f_scale;
-            let lse = &self.lse[k * n..(k + 1) * n];
-            for j in 0..n {
-                let dq = &self.dq[j * n..(j + 1) * n];
-                let dqd = &self.dqd[j * n..(j + 1) * n];
-                let mass = &self.mass[j * n..(j + 1) * n];
-                // Objective: d phi / d (q_j, qd_j, qdd_j).
-                let (mut gq, mut gqd, mut gqdd) = (0.0, self.phi_qd[j], 0.0);
-                for i in 0..n {
-                    let pt = self.phi_tau[i];
-                    gq += pt * dq[i];
-                    gqd += pt * dqd[i];
-                    gqdd += pt * mass[i];
-                }
-                for &(off, [n0, n1, n2]) in free {
-                    let xi = j * nf + off;
-                    grad[xi] += w * (gq * n0 + gqd * n1 + gqdd * n2);
-                    // Torque limits: d c_i = -sigma_ik d tau_ik.
-                    let col = &mut self.jac_tau_t[xi * n..(xi + 1) * n];
-                    for i in 0..n {
-                        col[i] -= lse[i] * (dq[i] * n0 + dqd[i] * n1 + mass[i] * n2);
-                    }
-                }
-            }
-        }
+        let d = Dims { n, nc, nf, tie };
+        let MotionProblem {
+            ref model,
+            ref spec,
+            ref basis,
+            ref weights,
+            f_scale,
+            ref q,
+            ref qd,
+            ref qdd,
+            ref tau,
+            ref lse,
+            ref mut partials,
+            ref mut phi_tau,
+            ref mut phi_qd,
+            ref mut jac_tau_t,
+            ref candidates,
+            ref pair_dofs,
+            ref pair_dof_start,
+            ref collision_basis,
+            ref col_w,
+            ref sphere_pos,
+            ref ctrl,
+            ref mut coll,
+            derivatives,
+            ..
+        } = *self;
+        let (torque_jac, collision_rows) = jac_ineq.split_at_mut(n * nx);
+        torque_rows(
+            model,
+            derivatives,
+            spec.objective,
+            basis,
+            weights,
+            f_scale,
+            [q, qd, qdd, tau],
+            lse,
+            d,
+            partials,
+            (phi_tau, phi_qd),
+            jac_tau_t,
+            grad,
+        )?;
+        collision_jacobian(
+            model,
+            &spec.spheres,
+            candidates,
+            (pair_dofs, pair_dof_start),
+            collision_basis,
+            col_w,
+            sphere_pos,
+            ctrl,
+            d,
+            coll,
+            collision_rows,
+        )?;
         for xi in 0..nx {
             for i in 0..n {
-                jac_ineq[i * nx + xi] += self.jac_tau_t[xi * n + i];
+                torque_jac[i * nx + xi] += jac_tau_t[xi * n + i];
             }
         }
-        self.collision_jacobian(jac_ineq)?;
         Ok(())
     }
 
@@ -1603,6 +1504,266 @@ impl MotionProblem {
     }
 }
 
+/// Adds the collision rows of the inequality Jacobian (`rows`: the rows `nv..`, pair after
+/// pair), forward kinematics redone at each collision-grid point where a pair has weight
+/// (`col_w`, from [`MotionProblem::collision_constraints`]).
+#[allow(clippy::too_many_arguments)]
+fn collision_jacobian(
+    model: &Model,
+    spheres: &[MotionSphere],
+    candidates: &[(usize, usize)],
+    pair_dofs: (&[usize], &[usize]),
+    collision_basis: &[BasisAt],
+    col_w: &[f64],
+    sphere_pos: &[DVec3],
+    ctrl: &[f64],
+    d: Dims,
+    w: &mut CollisionScratch,
+    rows: &mut [f64],
+) -> Result<(), SkeletonError> {
+    let (n, nc, nf) = (d.n, d.nc, d.nf);
+    let nx = n * nf;
+    let ns = spheres.len();
+    let np = candidates.len();
+    for (k, b) in collision_basis.iter().enumerate() {
+        let weights = &col_w[k * np..(k + 1) * np];
+        if weights.iter().all(|v| *v == 0.0) {
+            continue;
+        }
+        let (free, nfree) = free_points(b, d);
+        let free = &free[..nfree];
+        if free.is_empty() {
+            continue;
+        }
+        w.used.fill(false);
+        for (p, &(a, b)) in candidates.iter().enumerate() {
+            if weights[p] != 0.0 {
+                w.used[a] = true;
+                w.used[b] = true;
+            }
+        }
+        for j in 0..n {
+            w.q[j] = b.apply(&ctrl[j * nc..(j + 1) * nc])[0];
+        }
+        forward_kinematics(model, &mut w.data, &w.q)?;
+        for (s, sp) in spheres.iter().enumerate() {
+            if !w.used[s] {
+                continue;
+            }
+            let cols = &mut w.jac[s * n..(s + 1) * n];
+            match sp.joint {
+                Some(j) => {
+                    point_jacobian(model, &w.data, j, sp.center, cols);
+                }
+                None => cols.fill(DVec3::ZERO),
+            }
+        }
+        for (p, &(sa, sb)) in candidates.iter().enumerate() {
+            let wp = weights[p];
+            if wp == 0.0 {
+                continue;
+            }
+            // d c_p = -w d|d|^2, d|d|^2 / d q_j = 2 d . (J_a - J_b).
+            let d2 = 2.0 * wp * (sphere_pos[k * ns + sa] - sphere_pos[k * ns + sb]);
+            let row = &mut rows[p * nx..(p + 1) * nx];
+            let ja = &w.jac[sa * n..(sa + 1) * n];
+            let jb = &w.jac[sb * n..(sb + 1) * n];
+            let (dofs, start) = pair_dofs;
+            for &j in &dofs[start[p]..start[p + 1]] {
+                let g = d2.dot(ja[j] - jb[j]);
+                let cols = &mut row[j * nf..(j + 1) * nf];
+                for &(off, [n0, _, _]) in free {
+                    cols[off] -= g * n0;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Partial derivatives of the integrand of `objective` at a grid point with torques `tau`
+/// and velocities `qd` into `phi_tau`, `phi_qd`.
+fn integrand_partials(
+    objective: MotionObjective,
+    tau: &[f64],
+    qd: &[f64],
+    phi_tau: &mut [f64],
+    phi_qd: &mut [f64],
+) {
+    match objective {
+        MotionObjective::MetabolicEnergy(p) => {
+            for i in 0..tau.len() {
+                let (t, v) = (tau[i], qd[i]);
+                let (_, dp) = smooth_abs(t * v, p.power_smoothing_w);
+                let (_, dh) = smooth_abs(t, p.torque_smoothing_nm);
+                phi_tau[i] = dp * v + p.heat_rate * dh;
+                phi_qd[i] = dp * t;
+            }
+        }
+        MotionObjective::TorqueSquared => {
+            for i in 0..tau.len() {
+                phi_tau[i] = 2.0 * tau[i];
+                phi_qd[i] = 0.0;
+            }
+        }
+    }
+}
+
+impl Partials {
+    /// The partial derivatives of RNEA at `(q, qd, qdd)` with torques `tau0` (forward
+    /// kinematics is redone), as `mode` computes them.
+    fn compute(
+        &mut self,
+        model: &Model,
+        mode: TorqueDerivatives,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        tau0: &[f64],
+    ) -> Result<(), SkeletonError> {
+        let n = q.len();
+        self.q.copy_from_slice(q);
+        self.qd.copy_from_slice(qd);
+        let data = &mut self.data;
+        forward_kinematics(model, data, &self.q)?;
+        // M is symmetric: row-major and column-major agree.
+        crba(model, data, &mut self.mass)?;
+        if mode == TorqueDerivatives::Analytic {
+            rnea_derivatives(
+                model,
+                data,
+                &self.q,
+                &self.qd,
+                qdd,
+                &[],
+                &mut self.tp,
+                &mut self.der,
+            )?;
+            self.dq.copy_from_slice(&self.der.dtau_dq);
+            self.dqd.copy_from_slice(&self.der.dtau_dqd);
+            return Ok(());
+        }
+        if mode == TorqueDerivatives::CentralDifferences {
+            for j in 0..n {
+                let v = self.qd[j];
+                self.qd[j] = v + FD_STEP_QD;
+                rnea(model, data, &self.q, &self.qd, qdd, &[], &mut self.tp)?;
+                self.qd[j] = v - FD_STEP_QD;
+                rnea(model, data, &self.q, &self.qd, qdd, &[], &mut self.tm)?;
+                self.qd[j] = v;
+                for i in 0..n {
+                    self.dqd[j * n + i] = (self.tp[i] - self.tm[i]) / (2.0 * FD_STEP_QD);
+                }
+            }
+            for j in 0..n {
+                let v = self.q[j];
+                self.q[j] = v + FD_STEP_Q;
+                forward_kinematics(model, data, &self.q)?;
+                rnea(model, data, &self.q, &self.qd, qdd, &[], &mut self.tp)?;
+                self.q[j] = v - FD_STEP_Q;
+                forward_kinematics(model, data, &self.q)?;
+                rnea(model, data, &self.q, &self.qd, qdd, &[], &mut self.tm)?;
+                self.q[j] = v;
+                let step = (v + FD_STEP_Q) - (v - FD_STEP_Q);
+                for i in 0..n {
+                    self.dq[j * n + i] = (self.tp[i] - self.tm[i]) / step;
+                }
+            }
+            return Ok(());
+        }
+        // Forward differences from the torques of the grid point.
+        for j in 0..n {
+            let v = self.qd[j];
+            self.qd[j] = v + FD_STEP_QD_FORWARD;
+            rnea(model, data, &self.q, &self.qd, qdd, &[], &mut self.tp)?;
+            let step = (v + FD_STEP_QD_FORWARD) - v;
+            self.qd[j] = v;
+            for i in 0..n {
+                self.dqd[j * n + i] = (self.tp[i] - tau0[i]) / step;
+            }
+        }
+        for j in 0..n {
+            let v = self.q[j];
+            self.q[j] = v + FD_STEP_Q_FORWARD;
+            let step = (v + FD_STEP_Q_FORWARD) - v;
+            forward_kinematics(model, data, &self.q)?;
+            rnea(model, data, &self.q, &self.qd, qdd, &[], &mut self.tp)?;
+            self.q[j] = v;
+            for i in 0..n {
+                self.dq[j * n + i] = (self.tp[i] - tau0[i]) / step;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The objective's gradient and the torque-limit rows (transposed, `jac_tau_t[xi * n + i]`,
+/// so that the inner loop runs over the joints `i` with unit stride) over the time grid,
+/// from the partial derivatives of RNEA at each grid point.
+#[allow(clippy::too_many_arguments)]
+fn torque_rows(
+    model: &Model,
+    mode: TorqueDerivatives,
+    objective: MotionObjective,
+    basis: &[BasisAt],
+    weights: &[f64],
+    f_scale: f64,
+    grid: [&[f64]; 4],
+    lse: &[f64],
+    d: Dims,
+    partials: &mut Partials,
+    phi: (&mut [f64], &mut [f64]),
+    jac_tau_t: &mut [f64],
+    grad: &mut [f64],
+) -> Result<(), SkeletonError> {
+    let [q, qd, qdd, tau] = grid;
+    let (phi_tau, phi_qd) = phi;
+    let (n, nf) = (d.n, d.nf);
+    jac_tau_t.fill(0.0);
+    for (k, b) in basis.iter().enumerate() {
+        let (free, nfree) = free_points(b, d);
+        if nfree == 0 {
+            continue;
+        }
+        let free = &free[..nfree];
+        let r = k * n..(k + 1) * n;
+        partials.compute(
+            model,
+            mode,
+            &q[r.clone()],
+            &qd[r.clone()],
+            &qdd[r.clone()],
+            &tau[r.clone()],
+        )?;
+        integrand_partials(objective, &tau[r.clone()], &qd[r.clone()], phi_tau, phi_qd);
+        let w = weights[k] * f_scale;
+        let lse = &lse[r];
+        for j in 0..n {
+            let dq = &partials.dq[j * n..(j + 1) * n];
+            let dqd = &partials.dqd[j * n..(j + 1) * n];
+            let mass = &partials.mass[j * n..(j + 1) * n];
+            // Objective: d phi / d (q_j, qd_j, qdd_j).
+            let (mut gq, mut gqd, mut gqdd) = (0.0, phi_qd[j], 0.0);
+            for i in 0..n {
+                let pt = phi_tau[i];
+                gq += pt * dq[i];
+                gqd += pt * dqd[i];
+                gqdd += pt * mass[i];
+            }
+            for &(off, [n0, n1, n2]) in free {
+                let xi = j * nf + off;
+                grad[xi] += w * (gq * n0 + gqd * n1 + gqdd * n2);
+                // Torque limits: d c_i = -sigma_ik d tau_ik.
+                let col = &mut jac_tau_t[xi * n..(xi + 1) * n];
+                for i in 0..n {
+                    col[i] -= lse[i] * (dq[i] * n0 + dqd[i] * n1 + mass[i] * n2);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Checks an end posture: one finite value per DOF of `model`, within its range.
 fn check_end_posture(model: &Model, what: &str, v: &[f64]) -> Result<(), MotionError> {
     let n = model.nv();
@@ -1676,7 +1837,15 @@ impl MotionProblem {
             };
         }
         for k in 0..nk {
-            self.rnea_partials(k)?;
+            let r = k * n..(k + 1) * n;
+            self.partials.compute(
+                &self.model,
+                self.derivatives,
+                &self.q[r.clone()],
+                &self.qd[r.clone()],
+                &self.qdd[r.clone()],
+                &self.tau[r],
+            )?;
             let w = self.weights[k] * self.f_scale;
             let b = self.basis[k];
             for j in 0..n {
@@ -1689,9 +1858,9 @@ impl MotionProblem {
                     let (n0, n1, n2) = (b.n[0][cpt], b.n[1][cpt], b.n[2][cpt]);
                     let mut s = 0.0;
                     for i in 0..n {
-                        let d = self.dq[j * n + i] * n0
-                            + self.dqd[j * n + i] * n1
-                            + self.mass[j * n + i] * n2;
+                        let d = self.partials.dq[j * n + i] * n0
+                            + self.partials.dqd[j * n + i] * n1
+                            + self.partials.mass[j * n + i] * n2;
                         s += c[i] * d * d;
                     }
                     diag[xi] += w * s;
