@@ -6,8 +6,9 @@
 //!
 //! Its via points and end hand targets are handles in the viewport: dragging one re-plans the
 //! motion on the worker thread while the mouse moves ([`optim::motion::scene::MotionSession`],
-//! warm from the last motion with the solver's state; the latest edit wins: a re-plan that a
-//! newer edit overtakes stops at its next iteration and the next starts from where it got).
+//! warm from the last motion with the solver's state; the latest edit wins: the edits made
+//! while a re-plan runs are collapsed into the latest, re-planned from where the last one got;
+//! a re-plan overtaken for longer than [`REPLAN_PATIENCE_S`] stops at its next iteration).
 //! When the drag ends, the edited scene is solved cold, as `mannequin motion` solves it once
 //! saved, so that the motion shown is the one the scene file gives everywhere.
 //!
@@ -183,6 +184,11 @@ fn solve_file(
         motion,
     })
 }
+
+/// How long a re-plan that newer edits have overtaken may go on before it is stopped (s):
+/// shorter re-plans finish and are shown, so that the motion follows a drag that never
+/// pauses; a longer one gives way to the latest edit.
+pub const REPLAN_PATIENCE_S: f64 = 0.1;
 
 /// A target of the motion that a drag moves.
 #[derive(Debug, Clone, PartialEq)]
@@ -433,10 +439,18 @@ impl MotionPanel {
     }
 
     /// Gives the worker what is waiting: a re-plan of the pending edits, or the cold solve
-    /// after a drag; a running re-plan that a newer edit overtakes is asked to stop.
+    /// after a drag. A running re-plan that newer edits overtake goes on to its end (its
+    /// motion is shown, the next re-plan starts from it) unless it has run for
+    /// [`REPLAN_PATIENCE_S`]; the cold solve after a drag stops at once for a new edit.
     fn kick(&mut self) {
         if let Some(job) = &self.job {
-            if self.job_kind != SolveKind::Cold && self.job_revision != self.revision {
+            let overtaken = self.job_revision != self.revision;
+            let stop = match self.job_kind {
+                SolveKind::Cold => false,
+                SolveKind::Replanned => overtaken && job.elapsed_s() > REPLAN_PATIENCE_S,
+                SolveKind::EditedCold => overtaken,
+            };
+            if stop {
                 job.cancel();
             }
             return;
@@ -589,10 +603,14 @@ impl MotionPanel {
                 if solved.body.is_some() {
                     self.body = solved.body;
                 }
-                // A result that misses a later edit is not shown: the next re-plan follows.
+                // A result that misses a later edit is shown if it is a converged re-plan
+                // (the next re-plan follows from it); a stopped one is not.
                 let current = solved.revision == self.revision;
+                let shown = |m: &PredictedMotion| {
+                    current || (m.kind == SolveKind::Replanned && m.status == "Converged")
+                };
                 match solved.motion {
-                    Ok(motion) if current => {
+                    Ok(motion) if shown(&motion) => {
                         if kind == SolveKind::Cold {
                             self.time_s = 0.0;
                             self.playing = true;
@@ -627,7 +645,7 @@ impl MotionPanel {
                 self.pending.clear();
                 self.final_wanted = false;
             }
-            None => {}
+            None => self.kick(),
         }
         if self.playing
             && event == MotionEvent::None
