@@ -1492,10 +1492,15 @@ impl MannequinApp {
                 Color32::LIGHT_RED,
             );
         }
+        let hint = if self.overlays.motion_targets.is_empty() {
+            "drag a handle: pose  ·  left drag: orbit  ·  shift or right drag: pan  ·  wheel: zoom  ·  F: frame"
+        } else {
+            "drag a motion target (via point, start, end): re-plan  ·  left drag: orbit  ·  shift or right drag: pan  ·  wheel: zoom  ·  F: frame"
+        };
         painter.text(
             rect.left_top() + Vec2::new(10.0, 8.0),
             egui::Align2::LEFT_TOP,
-            "drag a handle: pose  ·  left drag: orbit  ·  shift or right drag: pan  ·  wheel: zoom  ·  F: frame",
+            hint,
             egui::FontId::proportional(12.0),
             Color32::from_gray(190),
         );
