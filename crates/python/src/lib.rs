@@ -744,12 +744,21 @@ fn motion<'py>(py: Python<'py>, scene: &Bound<'py, PyAny>) -> PyResult<Bound<'py
             optim::motion::solve_motion(&mut c.problem, c.options, &mut |_| {}).map_err(err)
         })
     })?;
+    motion_dict(py, &sol)
+}
+
+/// The dict of a motion solution (see [`motion`]), with the smoothed objective minimised.
+fn motion_dict<'py>(
+    py: Python<'py>,
+    sol: &optim::motion::MotionSolution,
+) -> PyResult<Bound<'py, PyDict>> {
     let tr = &sol.trajectory;
     let (frames, n) = (tr.times_s.len(), tr.nv());
     let d = PyDict::new(py);
     d.set_item("status", format!("{:?}", sol.report.status))?;
     d.set_item("iterations", sol.report.iterations)?;
     d.set_item("energy_j", tr.energy.total_j)?;
+    d.set_item("objective", sol.objective)?;
     d.set_item("max_violation", sol.report.max_violation)?;
     d.set_item("dof_names", tr.dof_names.clone())?;
     d.set_item("times_s", tr.times_s.to_pyarray(py))?;
@@ -763,6 +772,87 @@ fn motion<'py>(py: Python<'py>, scene: &Bound<'py, PyAny>) -> PyResult<Bound<'py
         d.set_item(key, a)?;
     }
     Ok(d)
+}
+
+/// A motion scene being edited and re-planned (as the app does while a target is dragged):
+/// the first `solve` is cold, as `motion`; after `move_via` or `move_end` the next re-plans
+/// warm from the last motion with the solver's state. `scene()` is the edited scene, which
+/// `motion` solves cold to the same optimum.
+#[pyclass(name = "MotionSession", module = "mannequin", unsendable)]
+struct PyMotionSession {
+    session: optim::motion::scene::MotionSession,
+}
+
+fn target3(target: [f64; 3]) -> glam::DVec3 {
+    glam::DVec3::from_array(target)
+}
+
+#[pymethods]
+impl PyMotionSession {
+    /// Compiles a motion scene (JSON text or a dict); nothing is solved yet.
+    #[new]
+    fn new(py: Python<'_>, scene: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let text = json_text(py, scene)?;
+        let session = guarded(|| {
+            stage::json::check(&text).map_err(err)?;
+            let s = optim::motion::scene::MotionScene::from_json(&text).map_err(err)?;
+            optim::motion::scene::MotionSession::new(s).map_err(err)
+        })?;
+        Ok(PyMotionSession { session })
+    }
+
+    /// Solves (cold the first time, then warm) and returns the dict of `motion`.
+    fn solve<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let session = &mut self.session;
+        let sol = py.detach(move || {
+            guarded(|| {
+                session
+                    .solve(&mut |_| std::ops::ControlFlow::Continue(()))
+                    .map_err(err)
+            })
+        })?;
+        motion_dict(py, &sol)
+    }
+
+    /// Moves via point `index` to `target` (world, m).
+    fn move_via(&mut self, index: usize, target: [f64; 3]) -> PyResult<()> {
+        guarded(|| {
+            self.session
+                .apply(optim::motion::scene::MotionEdit::Via {
+                    index,
+                    target: target3(target),
+                })
+                .map_err(err)
+        })
+    }
+
+    /// Moves the hand target of `end` (`"initial"` or `"final"`) to `target` (world, m); its
+    /// posture is predicted again.
+    fn move_end(&mut self, end: &str, target: [f64; 3]) -> PyResult<()> {
+        use optim::motion::scene::MotionEnd;
+        let end = match end {
+            "initial" => MotionEnd::Initial,
+            "final" => MotionEnd::Final,
+            other => {
+                return Err(MannequinError::new_err(format!(
+                    "end must be \"initial\" or \"final\", not {other:?}"
+                )));
+            }
+        };
+        guarded(|| {
+            self.session
+                .apply(optim::motion::scene::MotionEdit::EndTarget {
+                    end,
+                    target: target3(target),
+                })
+                .map_err(err)
+        })
+    }
+
+    /// The edited scene as JSON text (the format of `mannequin motion`).
+    fn scene(&self) -> PyResult<String> {
+        serde_json::to_string_pretty(self.session.scene()).map_err(err)
+    }
 }
 
 /// Static optimization of an OpenSim model over a motion, as `mannequin muscle --osim` and
@@ -978,6 +1068,7 @@ fn _mannequin(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScene>()?;
     m.add_class::<PySession>()?;
     m.add_class::<PyStudy>()?;
+    m.add_class::<PyMotionSession>()?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(ergonomics_of, m)?)?;
     m.add_function(wrap_pyfunction!(export, m)?)?;

@@ -169,6 +169,27 @@ def test_motion_equals_the_command_line(cli):
         mannequin.motion('{"duration_s": -1}')
 
 
+def test_a_warm_motion_replan_equals_the_cold_motion_of_the_edited_scene():
+    path = ROOT / "assets/scenes/lift-9kg-via.json"
+    s = mannequin.MotionSession(path.read_text())
+    first = s.solve()
+    assert first["status"] == "Converged"
+    assert math.isclose(first["objective"], mannequin.motion(path.read_text())["objective"], rel_tol=1e-12)
+    s.move_via(0, (0.40, -0.35, 1.0))
+    warm = s.solve()
+    edited = json.loads(s.scene())
+    assert edited["via"][0]["target"] == [0.40, -0.35, 1.0]
+    cold = mannequin.motion(edited)
+    assert warm["status"] == cold["status"] == "Converged"
+    assert warm["iterations"] < cold["iterations"]
+    assert math.isclose(warm["objective"], cold["objective"], rel_tol=1e-7)
+    assert np.abs(warm["q"] - cold["q"]).max() < 1e-3
+    with pytest.raises(MannequinError, match="no via point 2"):
+        s.move_via(2, (0.0, 0.0, 1.0))
+    with pytest.raises(MannequinError, match="initial"):
+        s.move_end("middle", (0.0, 0.0, 1.0))
+
+
 def test_opensim_static_optimization_equals_the_command_line(cli, tmp_path):
     data = ROOT / "data/opensim"
     args = dict(t0=0.25, t1=0.75, physiology=True, lowpass_hz=6.0, thelen_deprecated=True)

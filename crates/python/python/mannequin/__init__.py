@@ -18,6 +18,7 @@ from ._mannequin import (
     Study,
     MannequinError,
     Model,
+    MotionSession,
     Scene,
     Session,
     __version__,
@@ -32,6 +33,7 @@ from ._mannequin import (
 __all__ = [
     "MannequinError",
     "Model",
+    "MotionSession",
     "Scene",
     "Session",
     "Study",

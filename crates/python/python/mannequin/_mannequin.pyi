@@ -86,7 +86,23 @@ def export(scene: Scene, path: _Path, rig: str = "segment") -> list[str]:
 def motion(scene: Union[str, dict[str, Any]]) -> dict[str, Any]:
     """The motion of a motion scene (``mannequin motion``): ``times_s`` ``(frames,)`` and
     ``q``, ``qd``, ``qdd``, ``torques_nm`` ``(frames, nv)`` arrays, ``dof_names``, ``status``,
-    ``iterations``, ``energy_j``, ``max_violation``."""
+    ``iterations``, ``energy_j``, ``objective``, ``max_violation``."""
+
+class MotionSession:
+    """A motion scene being edited and re-planned: the first ``solve`` is cold (as
+    ``motion``), later ones warm from the last motion after ``move_via`` or ``move_end``."""
+
+    def __init__(self, scene: Union[str, dict[str, Any]]) -> None: ...
+    def solve(self) -> dict[str, Any]:
+        """The motion (the dict of ``motion``, with ``objective``, the smoothed energy
+        minimised)."""
+    def move_via(self, index: int, target: tuple[float, float, float]) -> None:
+        """Moves via point ``index`` to ``target`` (world, m)."""
+    def move_end(self, end: str, target: tuple[float, float, float]) -> None:
+        """Moves the hand target of ``end`` (``"initial"`` or ``"final"``); its posture is
+        predicted again."""
+    def scene(self) -> str:
+        """The edited scene (JSON of ``mannequin motion``)."""
 
 def opensim_static_optimization(
     model: _Path,
