@@ -95,11 +95,17 @@ pub struct FemOptions {
     /// default, 0.3, is stricter than the 0.5 of Kelley's Shamanskii method (*Solving
     /// Nonlinear Equations with Newton's Method*, SIAM 2003, Sec. 2.3): on the activated
     /// muscle a chord step that only halves the residual often leaves the next Newton
-    /// iterations slower (measured on the biceps: from the fibre-bundle prediction 6 Newton
-    /// iterations instead of 7; force-extension sweeps of the 1x8 and 2x24 solids 3-30 %
-    /// faster, except the mean dilatation with the reduced rule, 1 Newton iteration and
-    /// some 30 % slower).
+    /// iterations slower.
     pub chord_ratio: f64,
+    /// With the pointwise volumetric penalty, the chord steps are corrected by Broyden's
+    /// updates of the steps taken since the last factorisation (the "good" Broyden method
+    /// with the factorised tangent as its first Jacobian, see the solver's
+    /// `chord_iteration`), and once one of them has been kept the next are kept if they
+    /// reduce the residual's norm to this fraction or less; `0` turns the updates off.
+    /// With the mean dilatation the element pressures and dilatations move with each step
+    /// by their linearised update, which a secant condition on the displacements does not
+    /// see, and the updates are not made.
+    pub broyden_ratio: f64,
     /// Factorise the tangent's `L D L^T` in two domains side by side, one per thread (one-way
     /// dissection), where the machine has two threads or more and the tangent has a narrow
     /// separator near its middle (a long, thin solid) such that the larger domain's
@@ -119,6 +125,7 @@ impl Default for FemOptions {
             max_line_search: 8,
             quadrature: Quadrature::Full,
             chord_ratio: 0.3,
+            broyden_ratio: 0.7,
             split_factorisation: true,
         }
     }

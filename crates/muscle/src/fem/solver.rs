@@ -128,7 +128,15 @@ pub struct FemWorkspace {
     pressure_trial: Vec<f64>,
     d_theta: Vec<f64>,
     d_pressure: Vec<f64>,
+    /// The steps taken since the last factorisation (the Newton step, then the accepted
+    /// chord steps), [`BROYDEN_STEPS`] at most: Broyden's updates of the chord iteration.
+    broyden: Vec<Vec<f64>>,
+    broyden_len: usize,
 }
+
+/// Most steps of Broyden's updates kept ([`chord_iteration`]); past them the chord iterations
+/// go on without the updates.
+const BROYDEN_STEPS: usize = 8;
 
 /// The sparse Cholesky factorisation, symbolic part computed once: the fill-reducing
 /// ordering is the better (fewer non-zeros in `L`) of approximate minimum degree and the
@@ -429,22 +437,6 @@ struct ElementScratch {
 /// The `(i, j)`, `i <= j`, of the six stored blocks of the element tangent.
 const UPPER_BLOCKS: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
 
-/// Index of block `(i, j)` in [`UPPER_BLOCKS`], with whether it is stored transposed
-/// (`i > j`).
-#[inline(always)]
-fn upper_block(i: usize, j: usize) -> (usize, bool) {
-    let (lo, hi, transposed) = if i <= j { (i, j, false) } else { (j, i, true) };
-    let idx = match (lo, hi) {
-        (0, 0) => 0,
-        (0, 1) => 1,
-        (0, 2) => 2,
-        (1, 1) => 3,
-        (1, 2) => 4,
-        _ => 5,
-    };
-    (idx, transposed)
-}
-
 /// Row length of the element tangent's blocks: `n_local` rounded up to a multiple of 4
 /// (whole SIMD lanes in the products).
 fn padded(nl: usize) -> usize {
@@ -477,8 +469,9 @@ impl ElementScratch {
 }
 
 /// `c[a][..] = sum_k t[a][k] g[k][..]` for `a < rows`: `t` is `rows x kq`, `g` is
-/// `kq x np` and `c` is `rows x np`, all row-major. Each row of `c` is accumulated in SIMD
-/// registers, up to eight vectors at a time, with fused multiply-adds.
+/// `kq x np` and `c` is `rows x np`, all row-major. Rows of `c` are accumulated two at a
+/// time in SIMD registers (each vector of `g` loaded once for both), up to seven vectors
+/// wide, with fused multiply-adds.
 #[inline(always)]
 fn small_matmul<S: pulp::Simd>(
     simd: S,
@@ -500,48 +493,71 @@ fn small_matmul<S: pulp::Simd>(
         return;
     }
     let nv = np / lanes;
-    for a in 0..rows {
-        let trow = &t[a * kq..(a + 1) * kq];
-        let crow = &mut c[a * np..(a + 1) * np];
+    let mut a = 0;
+    while a < rows {
+        let pair = rows - a >= 2;
         let mut v0 = 0;
-        while nv - v0 >= 8 {
-            row_block::<S, 8>(simd, crow, trow, gv, nv, v0, lanes);
-            v0 += 8;
+        while v0 < nv {
+            let w = (nv - v0).min(7);
+            if pair {
+                match w {
+                    1 => row_pair_block::<S, 1, 2>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    2 => row_pair_block::<S, 2, 2>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    3 => row_pair_block::<S, 3, 2>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    4 => row_pair_block::<S, 4, 2>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    5 => row_pair_block::<S, 5, 2>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    6 => row_pair_block::<S, 6, 2>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    _ => row_pair_block::<S, 7, 2>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                }
+            } else {
+                match w {
+                    1 => row_pair_block::<S, 1, 1>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    2 => row_pair_block::<S, 2, 1>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    3 => row_pair_block::<S, 3, 1>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    4 => row_pair_block::<S, 4, 1>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    5 => row_pair_block::<S, 5, 1>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    6 => row_pair_block::<S, 6, 1>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                    _ => row_pair_block::<S, 7, 1>(simd, c, t, gv, a, kq, nv, v0, lanes),
+                }
+            }
+            v0 += w;
         }
-        match nv - v0 {
-            1 => row_block::<S, 1>(simd, crow, trow, gv, nv, v0, lanes),
-            2 => row_block::<S, 2>(simd, crow, trow, gv, nv, v0, lanes),
-            3 => row_block::<S, 3>(simd, crow, trow, gv, nv, v0, lanes),
-            4 => row_block::<S, 4>(simd, crow, trow, gv, nv, v0, lanes),
-            5 => row_block::<S, 5>(simd, crow, trow, gv, nv, v0, lanes),
-            6 => row_block::<S, 6>(simd, crow, trow, gv, nv, v0, lanes),
-            7 => row_block::<S, 7>(simd, crow, trow, gv, nv, v0, lanes),
-            _ => {}
-        }
+        a += if pair { 2 } else { 1 };
     }
 }
 
-/// `W` vectors of one row of [`small_matmul`], from vector `v0` on.
+/// `W` vectors of `R` (1 or 2) consecutive rows of [`small_matmul`] from row `a`, from
+/// vector `v0` on.
 #[inline(always)]
-fn row_block<S: pulp::Simd, const W: usize>(
+#[allow(clippy::too_many_arguments)]
+fn row_pair_block<S: pulp::Simd, const W: usize, const R: usize>(
     simd: S,
-    crow: &mut [f64],
-    trow: &[f64],
+    c: &mut [f64],
+    t: &[f64],
     gv: &[S::f64s],
+    a: usize,
+    kq: usize,
     nv: usize,
     v0: usize,
     lanes: usize,
 ) {
-    let mut acc = [simd.splat_f64s(0.0); W];
-    for (k, &tk) in trow.iter().enumerate() {
-        let tk = simd.splat_f64s(tk);
+    let np = nv * lanes;
+    let mut acc = [[simd.splat_f64s(0.0); W]; R];
+    let trows: [&[f64]; R] = std::array::from_fn(|r| &t[(a + r) * kq..(a + r + 1) * kq]);
+    for k in 0..kq {
         let gk = &gv[k * nv + v0..k * nv + v0 + W];
+        let tk: [S::f64s; R] = std::array::from_fn(|r| simd.splat_f64s(trows[r][k]));
         for v in 0..W {
-            acc[v] = simd.mul_add_e_f64s(tk, gk[v], acc[v]);
+            for r in 0..R {
+                acc[r][v] = simd.mul_add_e_f64s(tk[r], gk[v], acc[r][v]);
+            }
         }
     }
-    let (cv, _) = S::as_mut_simd_f64s(&mut crow[v0 * lanes..(v0 + W) * lanes]);
-    cv.copy_from_slice(&acc);
+    for (r, acc) in acc.iter().enumerate() {
+        let row = &mut c[(a + r) * np + v0 * lanes..(a + r) * np + (v0 + W) * lanes];
+        let (cv, _) = S::as_mut_simd_f64s(row);
+        cv.copy_from_slice(acc);
+    }
 }
 
 impl FemWorkspace {
@@ -591,6 +607,8 @@ impl FemWorkspace {
             pressure_trial: vec![0.0; model.disc.n_elements],
             d_theta: vec![0.0; model.disc.n_elements],
             d_pressure: vec![0.0; model.disc.n_elements],
+            broyden: vec![vec![0.0; n]; BROYDEN_STEPS],
+            broyden_len: 0,
         }
     }
 
@@ -993,23 +1011,40 @@ fn assemble_part<S: pulp::Simd>(simd: S, job: AssemblePart<'_>) -> bool {
                 // Column (a, i), rows (b, j) of the lower triangle (`b > a`, or `b = a`
                 // and `j >= i`), at offset `3 q + j - i` (see `Pattern`):
                 // K[(b, j), (a, i)] = K[(a, i), (b, j)], read from the stored block (i, j)
-                // or, for i > j, the transpose of (j, i).
+                // or, for i > j, the transpose of (j, i). The three columns of `a` are
+                // consecutive in `vals`; `start[i] - i` is where column `i`'s offsets count
+                // from.
                 let prow = &pos[la * nl..(la + 1) * nl];
-                for i in 0..3 {
-                    let col = &mut vals[cp_[3 * ca + i] - v_base..cp_[3 * ca + i + 1] - v_base];
-                    for jj in 0..3 {
-                        let (blk, transposed) = upper_block(i, jj);
-                        for (lb, &q) in prow.iter().enumerate() {
-                            if q == u32::MAX || (q == 0 && jj < i) {
-                                continue;
-                            }
-                            let k = if transposed {
-                                s.ke[(blk * nl + lb) * np + la]
-                            } else {
-                                s.ke[(blk * nl + la) * np + lb]
-                            };
-                            col[3 * q as usize + jj - i] += k;
-                        }
+                let first = cp_[3 * ca];
+                let cols = &mut vals[first - v_base..cp_[3 * ca + 3] - v_base];
+                let start = [0, cp_[3 * ca + 1] - first - 1, cp_[3 * ca + 2] - first - 2];
+                let blk = |b: usize, r: usize, c: usize| s.ke[(b * nl + r) * np + c];
+                for (lb, &q) in prow.iter().enumerate() {
+                    if q == u32::MAX {
+                        continue;
+                    }
+                    let o = 3 * q as usize;
+                    let (k00, k01, k02) = (blk(0, la, lb), blk(1, la, lb), blk(2, la, lb));
+                    let (k11, k12, k22) = (blk(3, la, lb), blk(4, la, lb), blk(5, la, lb));
+                    if q == 0 {
+                        // The point's own 3 x 3 block: its lower triangle.
+                        cols[start[0] + o] += k00;
+                        cols[start[0] + o + 1] += k01;
+                        cols[start[0] + o + 2] += k02;
+                        cols[start[1] + o + 1] += k11;
+                        cols[start[1] + o + 2] += k12;
+                        cols[start[2] + o + 2] += k22;
+                        continue;
+                    }
+                    let (k10, k20, k21) = (blk(1, lb, la), blk(2, lb, la), blk(4, lb, la));
+                    for (i, row) in [[k00, k01, k02], [k10, k11, k12], [k20, k21, k22]]
+                        .into_iter()
+                        .enumerate()
+                    {
+                        let c = &mut cols[start[i] + o..start[i] + o + 3];
+                        c[0] += row[0];
+                        c[1] += row[1];
+                        c[2] += row[2];
                     }
                 }
             }
@@ -1441,6 +1476,17 @@ fn newton_step(
             return Err(history);
         }
         last_step = step * norm_free(&ws.du, fixed);
+        // A whole Newton step from the factorised tangent is the first of Broyden's steps.
+        ws.broyden_len = 0;
+        if opts.broyden_ratio > 0.0
+            && opts.volumetric == Volumetric::Pointwise
+            && step == 1.0
+            && !used_lu
+            && !moves_supports
+        {
+            ws.broyden[0].copy_from_slice(&ws.du);
+            ws.broyden_len = 1;
+        }
         accept_trial(ws);
     }
     Err(history)
@@ -1479,12 +1525,17 @@ fn accept_trial(ws: &mut FemWorkspace) {
 }
 
 /// One chord iteration (supports in place): the step `-K_old^-1 R` from the factors of the
-/// last Newton iteration, taken whole if it reduces the residual's norm below
-/// `chord_ratio r_norm`; returns the step's norm on the free DOFs if it was taken (if not,
-/// the state is unchanged). A step no shorter than the last accepted one, `last_step`, is
-/// refused before its residual is assembled: the iteration does not contract there (the
-/// monotonicity test of the simplified Newton correction, Deuflhard, *Newton Methods for
-/// Nonlinear Problems*, Springer 2004, Sec. 2.1).
+/// last Newton iteration, corrected by Broyden's updates of the steps taken since, taken
+/// whole if it reduces the residual's norm below `chord_ratio r_norm`; returns the step's
+/// norm on the free DOFs if it was taken (if not, the state is unchanged). A step no shorter
+/// than the last accepted one, `last_step`, is refused before its residual is assembled:
+/// the iteration does not contract there (the monotonicity test of the simplified Newton
+/// correction, Deuflhard, *Newton Methods for Nonlinear Problems*, Springer 2004, Sec. 2.1).
+///
+/// With the steps `s_0 .. s_n` of the iterations since the factorisation (the Newton step
+/// first) the step is Broyden's ([`broyden_step`]), for a few vector products more than the
+/// plain chord step: where that converges linearly, Broyden's method converges
+/// superlinearly.
 fn chord_iteration(
     model: &FemModel,
     ws: &mut FemWorkspace,
@@ -1503,19 +1554,72 @@ fn chord_iteration(
             ws.du[i] = 0.0;
         }
     }
+    let len = ws.broyden_len;
+    if len > 0 && !broyden_step(&mut ws.du, &ws.broyden[..len]) {
+        return None;
+    }
     let step = norm_free(&ws.du, fixed);
-    if step >= last_step {
+    if !step.is_finite() || step >= last_step {
         return None;
     }
     pressure_step(model, ws);
     if !residual_trial(model, ws, 1.0, TangentMode::Exact) {
         return None;
     }
-    if norm_free(&ws.r_trial, fixed) > model.options.chord_ratio * r_norm {
+    // Once a corrected step has been taken since the factorisation, the iteration has shown
+    // that it contracts, and the next steps are kept on a laxer test.
+    let ratio = if len >= 2 {
+        model.options.broyden_ratio
+    } else {
+        model.options.chord_ratio
+    };
+    if norm_free(&ws.r_trial, fixed) > ratio * r_norm {
         return None;
+    }
+    // The history grows while there is room; past it, the chord steps go on from the
+    // factors alone.
+    if len > 0 && len < BROYDEN_STEPS {
+        ws.broyden[len].copy_from_slice(&ws.du);
+        ws.broyden_len = len + 1;
+    } else {
+        ws.broyden_len = 0;
     }
     accept_trial(ws);
     Some(step)
+}
+
+/// Broyden's "good" method with `B_0 = K_old`, the tangent factorised at the last Newton
+/// iteration, whose whole step is `s_0`, and the steps `s_0 .. s_n` taken since with full
+/// length: turns the chord step `z = -B_0^-1 R(x_(n+1))` (in place) into the step
+/// `s_(n+1) = -B_(n+1)^-1 R(x_(n+1))` of the Jacobians updated by the secant condition
+/// `B_(k+1) s_k = R(x_(k+1)) - R(x_k)`, `B_(k+1) = B_k + (y_k - B_k s_k) s_k^T / |s_k|^2`,
+/// without forming them: `z += s_(j+1) (s_j . z) / |s_j|^2` for `j < n`, then
+/// `s_(n+1) = z / (1 - s_n . z / |s_n|^2)` (Kelley, *Iterative Methods for Linear and
+/// Nonlinear Equations*, SIAM 1995, Sec. 7.3, Algorithm `brsol`, by the Sherman-Morrison
+/// formula). `false` (and `z` meaningless) if an update is singular or a step vanishes.
+fn broyden_step(z: &mut [f64], steps: &[Vec<f64>]) -> bool {
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let Some(last) = steps.last() else {
+        return true;
+    };
+    for pair in steps.windows(2) {
+        let (sj, sj1) = (&pair[0], &pair[1]);
+        let norm2 = dot(sj, sj);
+        if !(norm2 > 0.0) {
+            return false;
+        }
+        let c = dot(sj, z) / norm2;
+        for (zi, v) in z.iter_mut().zip(sj1) {
+            *zi += c * v;
+        }
+    }
+    let norm2 = dot(last, last);
+    let denom = 1.0 - dot(last, z) / norm2;
+    if !(norm2 > 0.0 && denom.abs() > 1e-8) {
+        return false;
+    }
+    z.iter_mut().for_each(|zi| *zi /= denom);
+    true
 }
 
 /// The element updates of the three-field form from a displacement step `du`:
@@ -1572,6 +1676,113 @@ mod tests {
     use super::*;
     use crate::fem::fusiform::{FIBRE_DIRECTION, MuscleEntry, build_fusiform};
     use crate::fem::{FemOptions, MuscleMaterial};
+
+    /// Dense `n x n` solve by Gaussian elimination with partial pivoting (for the test).
+    fn dense_solve(a: &[Vec<f64>], b: &[f64]) -> Vec<f64> {
+        let n = b.len();
+        let mut m: Vec<Vec<f64>> = a
+            .iter()
+            .zip(b)
+            .map(|(row, &bi)| row.iter().copied().chain([bi]).collect())
+            .collect();
+        for c in 0..n {
+            let p = (c..n)
+                .max_by(|&i, &j| m[i][c].abs().total_cmp(&m[j][c].abs()))
+                .expect("rows");
+            m.swap(c, p);
+            for r in c + 1..n {
+                let f = m[r][c] / m[c][c];
+                for k in c..=n {
+                    m[r][k] -= f * m[c][k];
+                }
+            }
+        }
+        let mut x = vec![0.0; n];
+        for r in (0..n).rev() {
+            let s: f64 = (r + 1..n).map(|k| m[r][k] * x[k]).sum();
+            x[r] = (m[r][n] - s) / m[r][r];
+        }
+        x
+    }
+
+    #[test]
+    fn broyden_steps_are_those_of_the_explicitly_updated_jacobians() {
+        // A smooth nonlinear system `F(x) = A x + 0.1 sin(x) - b` and `B_0` a perturbed
+        // `A`: the recursion on the stored steps gives, step for step, the steps
+        // `-B_k^-1 F(x_k)` of the matrices updated by Broyden's formula
+        // `B_(k+1) = B_k + (y_k - B_k s_k) s_k^T / |s_k|^2`, which meet the secant condition.
+        let n = 5;
+        let a: Vec<Vec<f64>> = (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| {
+                        if i == j {
+                            4.0 + i as f64
+                        } else {
+                            1.0 / (1.0 + (i + 2 * j) as f64)
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();
+        let f = |x: &[f64]| -> Vec<f64> {
+            (0..n)
+                .map(|i| (0..n).map(|j| a[i][j] * x[j]).sum::<f64>() + 0.1 * x[i].sin() - b[i])
+                .collect()
+        };
+        let b0: Vec<Vec<f64>> = a
+            .iter()
+            .enumerate()
+            .map(|(i, row)| {
+                row.iter()
+                    .enumerate()
+                    .map(|(j, v)| v * (1.0 + 0.05 * ((i + j) % 3) as f64))
+                    .collect()
+            })
+            .collect();
+        let neg = |v: Vec<f64>| -> Vec<f64> { v.into_iter().map(|x| -x).collect() };
+        // Explicit: B_k stored and updated.
+        let mut bk = b0.clone();
+        let mut x = vec![0.0; n];
+        let mut fx = f(&x);
+        // Recursive: only B_0's solves and the steps.
+        let mut steps: Vec<Vec<f64>> = vec![neg(dense_solve(&b0, &fx))];
+        for k in 0..6 {
+            let s_explicit = neg(dense_solve(&bk, &fx));
+            let s_k = steps.last().expect("a step").clone();
+            for (e, r) in s_explicit.iter().zip(&s_k) {
+                assert!(
+                    (e - r).abs() <= 1e-10 * (1.0 + e.abs()),
+                    "step {k}: {e} vs {r}"
+                );
+            }
+            let x_next: Vec<f64> = x.iter().zip(&s_k).map(|(xi, si)| xi + si).collect();
+            let f_next = f(&x_next);
+            let y: Vec<f64> = f_next.iter().zip(&fx).map(|(p, q)| p - q).collect();
+            let s2: f64 = s_k.iter().map(|v| v * v).sum();
+            let bs: Vec<f64> = (0..n)
+                .map(|i| (0..n).map(|j| bk[i][j] * s_k[j]).sum())
+                .collect();
+            for i in 0..n {
+                for j in 0..n {
+                    bk[i][j] += (y[i] - bs[i]) * s_k[j] / s2;
+                }
+            }
+            // The secant condition of the updated matrix.
+            for i in 0..n {
+                let bsi: f64 = (0..n).map(|j| bk[i][j] * s_k[j]).sum();
+                assert!((bsi - y[i]).abs() <= 1e-12 * (1.0 + y[i].abs()));
+            }
+            let mut z = neg(dense_solve(&b0, &f_next));
+            assert!(broyden_step(&mut z, &steps));
+            steps.push(z);
+            (x, fx) = (x_next, f_next);
+        }
+        // And it converges: superlinearly, to the root.
+        let r: f64 = fx.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(r < 1e-8, "residual {r}");
+    }
 
     #[test]
     fn the_lower_triangle_and_its_full_map_hold_the_whole_symmetric_tangent() {

@@ -656,6 +656,48 @@ fn chord_iterations_reach_the_plain_newton_solution() {
 }
 
 #[test]
+fn broyden_updates_reach_the_chord_solution_with_fewer_factorisations() {
+    // Broyden's updates of the chord steps change the path, not the solution: the
+    // activated biceps with the pointwise penalty, solved from the fibre-bundle prediction
+    // with plain chord steps and with Broyden's, agrees to the solver's tolerance, and the
+    // updated steps save factorisations.
+    let entry = MuscleEntry::by_name("biceps_long").expect("known");
+    let mut runs = Vec::new();
+    for broyden_ratio in [0.0, FemOptions::default().broyden_ratio] {
+        let m = build_fusiform(&entry.spec(2, 24)).expect("solid");
+        let options = FemOptions {
+            volumetric: Volumetric::Pointwise,
+            broyden_ratio,
+            ..FemOptions::default()
+        };
+        let p = MuscleProblem::new(m, MuscleMaterial::default(), options).expect("model");
+        let mut ws = FemWorkspace::new(&p.model);
+        let report = p.solve_state(&mut ws, 1.1, 0.5);
+        assert_eq!(report.status, SolveStatus::Converged, "{report:?}");
+        runs.push((p.tension_n(&ws), report, ws.u.clone()));
+    }
+    let (t_plain, plain, u_plain) = &runs[0];
+    let (t_broyden, broyden, u_broyden) = &runs[1];
+    assert!(
+        broyden.newton_iterations() < plain.newton_iterations(),
+        "factorisations: {broyden:?} against {plain:?}"
+    );
+    assert!(
+        (t_plain - t_broyden).abs() < 1e-6 * t_plain,
+        "tensions {t_plain} and {t_broyden} N"
+    );
+    let scale = u_plain.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let diff = u_plain
+        .iter()
+        .zip(u_broyden)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        diff < 1e-6 * scale,
+        "displacements differ by {diff} m of {scale}"
+    );
+}
+
+#[test]
 fn the_reduced_rule_is_refused_with_one_span_across() {
     let entry = MuscleEntry::by_name("biceps_long").expect("known");
     let m = build_fusiform(&entry.spec(1, 8)).expect("solid");
