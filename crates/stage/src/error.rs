@@ -61,4 +61,7 @@ pub enum StageError {
     /// An OpenSim model or storage file could not be imported or analysed.
     #[error("OpenSim")]
     Osim(#[from] osim::OsimError),
+    /// A muscle solid could not be built or compiled for the finite elements.
+    #[error("muscle solid")]
+    Fem(#[from] muscle::fem::FemError),
 }

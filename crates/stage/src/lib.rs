@@ -16,7 +16,9 @@
 //! - [`stance`]: the one rule for the feet that carry the body (floor, balance, supports).
 //! - [`standard_ik`]: the damped-least-squares IK shown beside the optimization-based one;
 //!   [`joint_groups`]: DOF grouped by anatomical joint; [`muscle_overlay`]: muscle activations
-//!   of a posture; [`camera`]: the orbit camera a scene file stores.
+//!   of a posture; [`stress_overlay`]: a muscle solid's stress at the posture, solved warm,
+//!   coarse then fine, scheduled for a worker thread; [`camera`]: the orbit camera a scene
+//!   file stores.
 //!
 //! It depends on no GUI or GPU crate (`scripts/check.sh` checks it).
 
@@ -41,6 +43,7 @@ pub mod session;
 pub mod skinning;
 pub mod stance;
 pub mod standard_ik;
+pub mod stress_overlay;
 pub mod study;
 
 pub use error::StageError;

@@ -91,6 +91,27 @@ impl MuscleOverlay {
             .unwrap_or(0.0)
     }
 
+    /// Index of the muscle line called `name` (`r_BIClong`).
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.problem.set.index(name)
+    }
+
+    /// The muscle line `i` of the set: its name, fibre and tendon lengths (scaled to the body).
+    pub fn muscle(&self, i: usize) -> Option<&muscle::Muscle> {
+        self.problem.set.muscles.get(i)
+    }
+
+    /// Path length of muscle `i` (m) at the posture of `data` (its forward kinematics
+    /// done); 0 for an unknown muscle or a `data` of another model. Allocates nothing.
+    pub fn path_length_m(&self, data: &Data, i: usize) -> f64 {
+        let set = &self.problem.set;
+        if i < set.len() && data.world_from_joint.len() == set.nv {
+            set.path_length(data, i)
+        } else {
+            0.0
+        }
+    }
+
     /// Name of muscle `i`.
     pub fn name(&self, i: usize) -> &str {
         self.problem

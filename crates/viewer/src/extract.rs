@@ -473,6 +473,9 @@ pub fn extract(world: &Session, display: &DisplayOptions, highlight: Highlight) 
 pub struct Overlays {
     /// The FEM stress of a muscle solid on the body (drawn while set).
     pub stress: Option<crate::app::stress::StressOverlay>,
+    /// The stress overlay follows the posture: the session's muscle activations stay on
+    /// while it does, whether or not they are drawn.
+    pub stress_live: bool,
     /// A reach envelope to draw (translucent), if one was computed and is shown.
     pub reach: Option<crate::app::reach::DrawnEnvelope>,
     /// The object of the last grasp (drawn, not an obstacle of the posture solver). Until

@@ -39,7 +39,8 @@ fn section_body(ui: &mut egui::Ui, cx: &mut Ctx) {
             "Static optimization of the posture's joint torques (founding paper eq. (4)): \
              each muscle's path coloured by its activation",
         );
-    cx.world.set_muscles_shown(cx.view.display.muscles);
+    cx.world
+        .set_muscles_shown(cx.view.display.muscles || cx.overlays.stress_live);
     if cx.world.analyses.muscles.is_none() {
         return;
     }

@@ -1,160 +1,52 @@
 //! Muscle stress in the app (NURBS finite elements, [`muscle::fem`]): the passive and active
 //! force-extension curves of a catalogue muscle (the founding paper's Fig. 18), computed on a
-//! worker thread with a progress bar and plotted; and the stress overlay: the muscle's solid
-//! laid along its path on the avatar (origin to insertion of the muscle set's line), solved
-//! isometrically at an activation, its surface samples drawn coloured by von Mises stress.
+//! worker thread with a progress bar and plotted; and the live stress overlay: the muscle's
+//! solid laid along its line on the avatar at the posture's fibre stretch and activation,
+//! its surface coloured by von Mises stress, following the posture. The schedule and the
+//! solves are [`stage::stress_overlay`]'s; here they run as [`Job`]s, each frame only
+//! handing out work and taking results (it never waits for a solve).
+
+use std::time::Instant;
 
 use eframe::egui;
-use glam::{DVec3, Vec3};
 use muscle::fem::force_length::{
     ForceLengthPoint, MuscleProblem, force_length_curves_with_progress,
 };
-use muscle::fem::fusiform::{FusiformSpec, MUSCLES, MuscleEntry, build_fusiform};
-use muscle::fem::output::sample_stress;
-use muscle::fem::{FemOptions, FemWorkspace, MuscleMaterial, SolveStatus, solve};
+use muscle::fem::fusiform::{MUSCLES, build_fusiform};
+use muscle::fem::{FemOptions, MuscleMaterial};
+use stage::stress_overlay::{LiveStress, StressDone, StressLevel, StressTarget, catalogue_entry};
 
-use stage::Session;
+pub use stage::stress_overlay::{StressOverlay, SurfaceStress};
 
 use super::Ctx;
 use super::jobs::Job;
 
-/// The muscle-set line each catalogue muscle's solid follows on the body (right side).
-fn path_muscle(name: &str) -> &'static str {
-    match name {
-        "biceps_short" => "r_BICshort",
-        "brachialis" => "r_BRA",
-        "triceps_long" => "r_TRIlong",
-        _ => "r_BIClong",
-    }
-}
-
-/// A stress sample on the solid's surface (world, m) and its von Mises stress (Pa).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SurfaceStress {
-    /// Position (world, m).
-    pub position: Vec3,
-    /// Von Mises stress (Pa).
-    pub von_mises_pa: f64,
-}
-
-/// The stress overlay's result.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StressOverlay {
-    /// Muscle name.
-    pub muscle: String,
-    /// Activation solved.
-    pub activation: f64,
-    /// Whether the solve converged.
-    pub converged: bool,
-    /// Muscle force at the insertion (N).
-    pub force_n: f64,
-    /// Surface samples.
-    pub samples: Vec<SurfaceStress>,
-    /// Largest von Mises stress over them (Pa).
-    pub max_von_mises_pa: f64,
-    /// Median von Mises stress of the samples (Pa).
-    pub median_von_mises_pa: f64,
-    /// 95th percentile of the samples' von Mises stress (Pa): the top of the colour scale
-    /// (the largest values sit at isolated points of the solid's degenerate axis and ends).
-    pub p95_von_mises_pa: f64,
-}
-
-impl StressOverlay {
-    /// Centre of the samples (world, m).
-    pub fn center(&self) -> Vec3 {
-        self.samples.iter().map(|s| s.position).sum::<Vec3>() / self.samples.len().max(1) as f32
-    }
-}
-
-/// The `q` quantile (0..1) of `values` (NaN-free, sorted here).
-fn quantile(values: &mut [f64], q: f64) -> f64 {
-    if values.is_empty() {
-        return 0.0;
-    }
-    values.sort_by(f64::total_cmp);
-    let k = ((values.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize;
-    values[k]
-}
-
-/// What a stress job ends with.
-#[derive(Debug)]
-enum Finished {
-    Curves(Vec<ForceLengthPoint>),
-    Overlay(StressOverlay),
-}
-
-/// Mesh of the app's solids: one span across, eight along (the CLI's default).
+/// Mesh of the force-extension sweep's solid: one span across, eight along (the CLI's
+/// default).
 const SPANS: (usize, usize) = (1, 8);
-
-/// The solid of `entry` along the world segment `origin`-`insertion` (its belly the muscle's
-/// optimal fibre length, centred on the segment).
-fn solid_along(entry: &MuscleEntry, origin: DVec3, insertion: DVec3) -> FusiformSpec {
-    let base = entry.spec(SPANS.0, SPANS.1);
-    let axis = (insertion - origin).try_normalize().unwrap_or(DVec3::NEG_Z);
-    let mid = 0.5 * (origin + insertion);
-    let half = 0.5 * entry.optimal_fibre_length_m;
-    FusiformSpec {
-        origin_m: (mid - axis * half).to_array(),
-        insertion_m: (mid + axis * half).to_array(),
-        ..base
-    }
-}
-
-/// Solves the stress overlay of `entry` at `activation` with its solid along `origin` to
-/// `insertion` (isometric: both ends held).
-pub fn solve_overlay(
-    entry: &MuscleEntry,
-    origin: DVec3,
-    insertion: DVec3,
-    activation: f64,
-) -> Result<StressOverlay, String> {
-    let solid =
-        build_fusiform(&solid_along(entry, origin, insertion)).map_err(|e| e.to_string())?;
-    let problem = MuscleProblem::new(solid, MuscleMaterial::default(), FemOptions::default())
-        .map_err(|e| e.to_string())?;
-    let mut ws = FemWorkspace::new(&problem.model);
-    let report = solve(&problem.model, &mut ws, &problem.load_case(1.0, activation));
-    let field = sample_stress(&problem.model, &ws, [6, 6, 12]);
-    let samples: Vec<SurfaceStress> = field
-        .surface
-        .iter()
-        .map(|s| SurfaceStress {
-            position: DVec3::from(s.x_m).as_vec3(),
-            von_mises_pa: s.von_mises_pa,
-        })
-        .collect();
-    let mut finite: Vec<f64> = samples
-        .iter()
-        .map(|s| s.von_mises_pa)
-        .filter(|v| v.is_finite())
-        .collect();
-    let max = finite.iter().copied().fold(0.0, f64::max);
-    let median = quantile(&mut finite, 0.5);
-    let p95 = quantile(&mut finite, 0.95);
-    Ok(StressOverlay {
-        muscle: entry.name.to_owned(),
-        activation,
-        converged: report.status == SolveStatus::Converged,
-        force_n: problem.tension_n(&ws),
-        samples,
-        max_von_mises_pa: max,
-        median_von_mises_pa: median,
-        p95_von_mises_pa: p95,
-    })
-}
 
 /// The app's muscle-stress state.
 pub struct StressPanel {
     /// Catalogue muscle.
     pub muscle: &'static str,
-    /// Activation of the active curve and the overlay.
+    /// Activation of the active force-extension curve.
     pub activation: f64,
-    /// The running sweep or overlay solve; a sweep reports the stretches done (done, total).
-    job: Option<Job<Finished, (usize, usize)>>,
+    /// The running sweep; it reports the stretches done (done, total).
+    job: Option<Job<Vec<ForceLengthPoint>, (usize, usize)>>,
     /// The last force-extension curves.
     pub curves: Option<Vec<ForceLengthPoint>>,
     /// The last error.
     pub error: Option<String>,
+    /// The live overlay is on.
+    live_on: bool,
+    /// Its solids being compiled, on a worker.
+    starting: Option<Job<LiveStress>>,
+    /// Its schedule, once compiled.
+    live: Option<LiveStress>,
+    /// Its solves out on workers (one per mesh level at most).
+    solves: Vec<Job<StressDone>>,
+    /// The schedule's clock.
+    epoch: Instant,
 }
 
 impl std::fmt::Debug for StressPanel {
@@ -163,6 +55,7 @@ impl std::fmt::Debug for StressPanel {
             .field("muscle", &self.muscle)
             .field("activation", &self.activation)
             .field("running", &self.job.is_some())
+            .field("live", &self.live_on)
             .finish()
     }
 }
@@ -175,18 +68,34 @@ impl Default for StressPanel {
             job: None,
             curves: None,
             error: None,
+            live_on: false,
+            starting: None,
+            live: None,
+            solves: Vec::new(),
+            epoch: Instant::now(),
         }
     }
 }
 
 impl StressPanel {
-    /// Whether a computation runs.
+    /// Whether the force-extension sweep runs.
     pub fn running(&self) -> bool {
         self.job.is_some()
     }
 
-    fn entry(&self) -> MuscleEntry {
-        MuscleEntry::by_name(self.muscle).unwrap_or(MUSCLES[0])
+    /// Whether the live overlay is on.
+    pub fn live(&self) -> bool {
+        self.live_on
+    }
+
+    /// Whether a live solve runs on a worker (or the solids are being compiled).
+    pub fn live_busy(&self) -> bool {
+        self.starting.is_some() || !self.solves.is_empty()
+    }
+
+    /// Whether the live overlay shows the fine solid's field of the posture shown.
+    pub fn live_settled(&self) -> bool {
+        self.live.as_ref().is_some_and(LiveStress::settled)
     }
 
     /// Progress of a running sweep (done, total).
@@ -196,7 +105,7 @@ impl StressPanel {
 
     /// Starts the force-extension sweep (stretch 0.8 to 1.3 in 6 steps).
     pub fn start_curves(&mut self) {
-        let (entry, activation) = (self.entry(), self.activation);
+        let (entry, activation) = (catalogue_entry(self.muscle), self.activation);
         let spawned = Job::spawn("the FEM solve", move |cx| {
             let solid = build_fusiform(&entry.spec(SPANS.0, SPANS.1)).map_err(|e| e.to_string())?;
             let problem =
@@ -209,27 +118,9 @@ impl StressPanel {
                 activation,
                 &mut |done, total, _| cx.report((done, total)),
             )
-            .map(Finished::Curves)
             .map_err(|e| e.to_string())
         });
-        self.spawned(spawned);
-    }
-
-    /// Starts the stress overlay of the muscle along its path on `world`'s body.
-    pub fn start_overlay(&mut self, world: &Session) {
-        let (entry, activation) = (self.entry(), self.activation);
-        let Some((origin, insertion)) = path_ends(world, path_muscle(self.muscle)) else {
-            self.error = Some(format!("no {} path on this body", path_muscle(self.muscle)));
-            return;
-        };
-        let spawned = Job::spawn("the FEM solve", move |_| {
-            solve_overlay(&entry, origin, insertion, activation).map(Finished::Overlay)
-        });
-        self.spawned(spawned);
-    }
-
-    fn spawned(&mut self, r: std::io::Result<Job<Finished, (usize, usize)>>) {
-        match r {
+        match spawned {
             Ok(job) => {
                 self.job = Some(job);
                 self.error = None;
@@ -238,24 +129,84 @@ impl StressPanel {
         }
     }
 
-    /// Takes a finished computation; returns a finished overlay.
-    pub fn poll(&mut self) -> Option<StressOverlay> {
-        match Job::take_finished(&mut self.job)? {
-            Ok(Finished::Curves(c)) => {
-                self.curves = Some(c);
-                None
+    /// Turns the live overlay on (its solids compiled on a worker) or off.
+    pub fn set_live(&mut self, on: bool) {
+        self.live_on = on;
+        self.live = None;
+        self.starting = None;
+        self.solves.clear();
+        if !on {
+            return;
+        }
+        let muscle = self.muscle;
+        match Job::spawn("the stress solids", move |_| {
+            LiveStress::new(muscle).map_err(|e| e.to_string())
+        }) {
+            Ok(job) => {
+                self.starting = Some(job);
+                self.error = None;
             }
-            Ok(Finished::Overlay(o)) => Some(o),
             Err(e) => {
-                self.error = Some(e);
-                None
+                self.live_on = false;
+                self.error = Some(format!("cannot start the FEM solve: {e}"));
             }
         }
     }
 
-    /// The panel's widgets. Returns true when the user asks for the overlay.
-    pub fn ui(&mut self, ui: &mut egui::Ui, overlay: Option<&StressOverlay>) -> bool {
-        let mut want_overlay = false;
+    /// One frame of the live overlay: the posture's target to the schedule, its work out to
+    /// workers, their results back; returns whether the overlay changed. Waits for nothing.
+    fn live_frame(&mut self, cx: &mut Ctx) -> bool {
+        if let Some(r) = Job::take_finished(&mut self.starting) {
+            match r {
+                Ok(live) => self.live = Some(live),
+                Err(e) => {
+                    self.error = Some(e);
+                    self.live_on = false;
+                }
+            }
+        }
+        let Some(live) = &mut self.live else {
+            return false;
+        };
+        cx.world.set_muscles_shown(true);
+        let now = self.epoch.elapsed().as_secs_f64();
+        let mut changed = live.set_target(StressTarget::of_session(cx.world, live.muscle()), now);
+        let mut k = 0;
+        while k < self.solves.len() {
+            match self.solves[k].poll() {
+                Some(Ok(done)) => {
+                    changed |= live.finish(done);
+                    self.solves.swap_remove(k);
+                }
+                Some(Err(e)) => {
+                    // A solid lost with its worker: the overlay stops.
+                    self.error = Some(e);
+                    self.live_on = false;
+                    self.live = None;
+                    self.solves.clear();
+                    return true;
+                }
+                None => k += 1,
+            }
+        }
+        while let Some(work) = live.next_work(now) {
+            match Job::spawn("the stress solve", move |_| Ok(work.run())) {
+                Ok(job) => self.solves.push(job),
+                Err(e) => {
+                    self.error = Some(format!("cannot start the FEM solve: {e}"));
+                    self.live_on = false;
+                    self.live = None;
+                    self.solves.clear();
+                    return true;
+                }
+            }
+        }
+        changed
+    }
+
+    /// The panel's widgets.
+    pub fn ui(&mut self, ui: &mut egui::Ui, overlay: Option<&StressOverlay>) {
+        let before = self.muscle;
         egui::ComboBox::from_label("muscle solid")
             .selected_text(self.muscle)
             .show_ui(ui, |ui| {
@@ -263,25 +214,33 @@ impl StressPanel {
                     ui.selectable_value(&mut self.muscle, m.name, m.name);
                 }
             });
-        ui.add(egui::Slider::new(&mut self.activation, 0.0..=1.0).text("activation"));
+        if self.muscle != before && self.live_on {
+            self.set_live(true);
+        }
+        let mut live = self.live_on;
+        if ui
+            .checkbox(&mut live, "Stress on the body")
+            .on_hover_text(
+                "The solid along the muscle's line, von Mises stress, following the posture: \
+                 its fibre stretch from the line's length, its activation from the muscle \
+                 activations; a coarse solid at once, a fine one when the posture rests",
+            )
+            .changed()
+        {
+            self.set_live(live);
+        }
         ui.horizontal(|ui| {
+            ui.add(egui::Slider::new(&mut self.activation, 0.0..=1.0).text("activation"));
             if self.running() {
                 ui.spinner();
-            } else {
-                if ui
-                    .button("Force-extension curves")
-                    .on_hover_text("Passive and active tension, stretch 0.8 to 1.3 (Fig. 18)")
-                    .clicked()
-                {
-                    self.start_curves();
-                }
-                if ui
-                    .button("Stress on the body")
-                    .on_hover_text("The solid along the muscle's path, von Mises stress")
-                    .clicked()
-                {
-                    want_overlay = true;
-                }
+            } else if ui
+                .button("Force-extension curves")
+                .on_hover_text(
+                    "Passive and active tension at the activation, stretch 0.8 to 1.3 (Fig. 18)",
+                )
+                .clicked()
+            {
+                self.start_curves();
             }
         });
         if let Some((d, t)) = self.progress() {
@@ -292,15 +251,31 @@ impl StressPanel {
         if let Some(e) = &self.error {
             ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
         }
+        if self.live_on && overlay.is_none() {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(egui::RichText::new("solving the muscle solid").small());
+            });
+        }
         if let Some(o) = overlay {
+            let level = match o.level {
+                StressLevel::Coarse => "coarse",
+                StressLevel::Fine => "fine",
+            };
             ui.label(
                 egui::RichText::new(format!(
-                    "{} at activation {:.2}: force {:.0} N, von Mises median {:.0} kPa, 95th percentile {:.0} kPa{}",
+                    "{} at stretch {:.3}, activation {:.2}: force {:.0} N, von Mises median {:.0} \
+                     kPa, 95th percentile {:.0} kPa; {level} solid, {} Newton iterations{}, \
+                     {:.0} ms{}",
                     o.muscle,
+                    o.stretch,
                     o.activation,
                     o.force_n,
                     o.median_von_mises_pa / 1e3,
                     o.p95_von_mises_pa / 1e3,
+                    o.newton_iterations,
+                    if o.warm { " from the last state" } else { "" },
+                    o.solve_s * 1e3,
                     if o.converged { "" } else { " (not converged)" }
                 ))
                 .small(),
@@ -345,40 +320,60 @@ impl StressPanel {
                 .small()
                 .weak(),
         );
-        want_overlay
     }
 }
 
 impl StressPanel {
-    /// Per frame: a finished overlay is drawn ([`crate::extract::Overlays::stress`]); frames
-    /// go on while a computation runs.
+    /// Per frame: the finished curves taken; the live overlay's frame
+    /// ([`crate::extract::Overlays::stress`] follows it); frames go on while a computation
+    /// runs.
     pub(super) fn update(&mut self, ctx: &egui::Context, cx: &mut Ctx) {
-        if let Some(o) = self.poll() {
-            cx.overlays.stress = Some(o);
+        match Job::take_finished(&mut self.job) {
+            Some(Ok(c)) => self.curves = Some(c),
+            Some(Err(e)) => self.error = Some(e),
+            None => {}
         }
-        if self.running() {
+        let was_live = self.live_on;
+        if self.live_on && self.live_frame(cx) {
+            cx.overlays.stress = self.live.as_ref().and_then(|l| l.overlay().cloned());
+        }
+        if was_live && !self.live_on {
+            self.stopped(cx);
+        }
+        cx.overlays.stress_live = self.live_on;
+        if self.running() || self.live_busy() {
             ctx.request_repaint();
+        } else if self.live_on && !self.live_settled() {
+            // The fine solid is due once the posture has rested.
+            ctx.request_repaint_after(std::time::Duration::from_secs_f64(
+                stage::stress_overlay::REST_S / 3.0,
+            ));
         }
     }
 
-    /// The Muscle stress (FEM) section: [`StressPanel::ui`], then the overlay's close-up and
-    /// hide buttons while it is drawn.
+    /// The live overlay has stopped: it is no longer drawn, and the muscle activations are
+    /// no longer solved unless they are shown.
+    fn stopped(&mut self, cx: &mut Ctx) {
+        cx.overlays.stress = None;
+        cx.overlays.stress_live = false;
+        if !cx.view.display.muscles {
+            cx.world.set_muscles_shown(false);
+        }
+    }
+
+    /// The Muscle stress (FEM) section: [`StressPanel::ui`], then the overlay's close-up
+    /// button while it is drawn.
     pub(super) fn section_ui(&mut self, ui: &mut egui::Ui, cx: &mut Ctx) {
         egui::CollapsingHeader::new("Muscle stress (FEM)")
             .default_open(false)
             .show(ui, |ui| {
-                if self.ui(ui, cx.overlays.stress.as_ref()) {
-                    self.start_overlay(cx.world);
+                let was_live = self.live_on;
+                self.ui(ui, cx.overlays.stress.as_ref());
+                if was_live && !self.live_on {
+                    self.stopped(cx);
                 }
-                if cx.overlays.stress.is_some() {
-                    ui.horizontal(|ui| {
-                        if ui.button("Close-up").clicked() {
-                            close_up(cx);
-                        }
-                        if ui.button("Hide stress").clicked() {
-                            cx.overlays.stress = None;
-                        }
-                    });
+                if cx.overlays.stress.is_some() && ui.button("Close-up").clicked() {
+                    close_up(cx);
                 }
             });
     }
@@ -402,57 +397,5 @@ pub(super) fn paint_legend(
     if let Some(o) = &overlays.stress {
         let top = o.p95_von_mises_pa / 1e3;
         crate::overlay::paint_legend(painter, rect, top, "von Mises (kPa)", slot);
-    }
-}
-
-/// World positions of the first and last path points of the named muscle line.
-pub fn path_ends(world: &Session, line: &str) -> Option<(DVec3, DVec3)> {
-    let set = muscle::MuscleSet::standard(&world.model).ok()?;
-    let i = set.index(line)?;
-    let path = set.path(i);
-    let at = |p: &muscle::PathPoint| {
-        world
-            .data
-            .world_from_joint
-            .get(p.joint)
-            .map(|t| t.transform_point3(p.point_in_joint))
-    };
-    Some((at(path.first()?)?, at(path.last()?)?))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use stage::scene::Scene;
-
-    #[test]
-    fn the_biceps_solid_lies_on_the_arm_and_an_active_muscle_is_stressed() {
-        let w = Session::from_scene(&Scene::default_scene()).expect("world");
-        let (o, i) = path_ends(&w, "r_BIClong").expect("biceps path");
-        let entry = MuscleEntry::by_name("biceps_long").expect("entry");
-        let passive = solve_overlay(&entry, o, i, 0.0).expect("passive");
-        let active = solve_overlay(&entry, o, i, 1.0).expect("active");
-        assert!(active.converged && passive.converged);
-        // Fully active fibres carry about sigma_max (0.3 MPa, Blemker 2005): the median
-        // von Mises stress is of that order.
-        let m = active.median_von_mises_pa;
-        assert!((1e5..1e6).contains(&m), "median von Mises {m} Pa");
-        assert!(active.p95_von_mises_pa >= m);
-        // Isometric and fully active: the muscle pulls (tension) and is far more stressed.
-        assert!(active.force_n > 50.0, "{} N", active.force_n);
-        assert!(active.max_von_mises_pa > 10.0 * passive.max_von_mises_pa.max(1.0));
-        // The samples lie between the path's ends, near the line: within the belly radius
-        // when passive, and, active, within the radius of a belly that shortens (an
-        // incompressible section grows as 1/sqrt(lambda): 1.5 r at fibres shortened to 0.45,
-        // the foot of the active force-length curve).
-        let axis = (i - o).normalize();
-        let r = (entry.pcsa_m2() / std::f64::consts::PI).sqrt();
-        for (overlay, bound) in [(&passive, 1.05 * r), (&active, 1.5 * r)] {
-            for s in &overlay.samples {
-                let p = s.position.as_dvec3() - o;
-                let off = (p - axis * p.dot(axis)).length();
-                assert!(off < bound, "sample {off} m off the line, radius {r}");
-            }
-        }
     }
 }
