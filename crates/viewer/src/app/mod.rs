@@ -666,6 +666,11 @@ impl MannequinApp {
         &self.panels.opensim
     }
 
+    /// The Muscle stress (FEM) section's state.
+    pub fn stress(&self) -> &stress::StressPanel {
+        &self.panels.stress
+    }
+
     /// The posing session.
     pub fn world(&self) -> &Session {
         &self.world

@@ -360,7 +360,7 @@ fn muscle_activations_and_a_custom_body_from_the_panel() {
 }
 
 #[test]
-fn force_extension_curves_and_the_stress_overlay_from_the_panel() {
+fn force_extension_curves_from_the_panel() {
     let Some(mut h) = harness() else {
         return;
     };
@@ -370,30 +370,151 @@ fn force_extension_curves_and_the_stress_overlay_from_the_panel() {
     h.get_by_label("Muscle stress (FEM)").click_accesskit();
     h.run_steps(2);
     h.get_by_label("Force-extension curves").click_accesskit();
-    h.step();
-    let wait = |h: &mut Harness<'static, MannequinApp>| {
-        let t0 = std::time::Instant::now();
-        for _ in 0..20_000 {
-            h.step();
-            if h.query_by_label("Stress on the body").is_some() || t0.elapsed().as_secs() > 300 {
-                break;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        }
-    };
-    wait(&mut h);
-    h.get_by_label("Stress on the body").click_accesskit();
-    h.step();
-    wait(&mut h);
     h.run_steps(2);
-    let o = h
+    // The button gives way to a spinner while the sweep runs.
+    assert!(h.state().stress().running());
+    assert!(h.query_by_label("Force-extension curves").is_none());
+    let t0 = std::time::Instant::now();
+    while h.state().stress().running() {
+        assert!(t0.elapsed().as_secs() < 300, "the sweep did not finish");
+        h.step();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    h.run_steps(1);
+    assert!(h.query_by_label("Force-extension curves").is_some());
+    let curves = h.state().stress().curves.clone().expect("curves");
+    assert_eq!(curves.len(), 6);
+    assert!(curves.iter().all(|p| p.converged), "{curves:?}");
+    // Active tension above passive at every stretch of the sweep.
+    assert!(curves.iter().all(|p| p.active_force_n > p.passive_force_n));
+    assert!(
+        h.state().messages().is_empty(),
+        "{:?}",
+        h.state().messages()
+    );
+}
+
+/// Steps the app until `done` holds (at most 300 s), each frame's own time (the app's
+/// `update` and egui's layout) recorded in `frames_s`.
+fn step_until(
+    h: &mut Harness<'static, MannequinApp>,
+    frames_s: &mut Vec<f64>,
+    busy_frames: &mut usize,
+    done: impl Fn(&MannequinApp) -> bool,
+) {
+    let t0 = std::time::Instant::now();
+    while !done(h.state()) {
+        assert!(t0.elapsed().as_secs() < 300, "not reached in 300 s");
+        let t = std::time::Instant::now();
+        h.step();
+        frames_s.push(t.elapsed().as_secs_f64());
+        if h.state().stress().live_busy() {
+            *busy_frames += 1;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn the_live_stress_overlay_follows_the_elbow_without_holding_up_a_frame() {
+    use stage::stress_overlay::{StressLevel, StressSolid, catalogue_entry};
+    let Some(mut h) = harness() else {
+        return;
+    };
+    h.run_steps(3);
+    h.get_by_label("Muscles").click_accesskit();
+    h.run_steps(1);
+    h.get_by_label("Muscle stress (FEM)").click_accesskit();
+    h.run_steps(2);
+    h.get_by_label("Stress on the body").click_accesskit();
+    let mut frames_s = Vec::new();
+    let mut busy = 0;
+    // Coarse at once, fine once the posture rests.
+    step_until(&mut h, &mut frames_s, &mut busy, |app| {
+        app.stress().live_settled()
+    });
+    let before = h.state().overlays().stress.clone().expect("an overlay");
+    assert_eq!(before.level, StressLevel::Fine);
+    assert!(before.converged, "{before:?}");
+    // Bend the elbow with its slider (Pose tab, Joint angles, Right arm).
+    h.get_by_label("Pose").click_accesskit();
+    h.run_steps(1);
+    h.get_by_label("Joint angles").click_accesskit();
+    h.run_steps(1);
+    h.get_by_label("Right arm").click_accesskit();
+    h.run_steps(1);
+    let elbow = h
         .state()
-        .overlays()
-        .stress
-        .clone()
-        .expect("a stress overlay");
-    assert!(o.converged && o.force_n > 50.0, "{o:?}");
-    assert!(!o.samples.is_empty());
+        .world()
+        .model
+        .dof_index("r_elbow_flexion")
+        .expect("dof");
+    let q_before = h.state().world().q[elbow];
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "r_elbow_flexion")
+        .set_value_accesskit(q_before.to_degrees() + 60.0);
+    // The coarse solid follows first...
+    step_until(&mut h, &mut frames_s, &mut busy, |app| {
+        app.overlays()
+            .stress
+            .as_ref()
+            .is_some_and(|o| (o.stretch - before.stretch).abs() > 1e-3)
+    });
+    let q_after = h.state().world().q[elbow];
+    assert!(q_after > q_before + 0.5, "{q_before} -> {q_after}");
+    let coarse = h.state().overlays().stress.clone().expect("an overlay");
+    assert_eq!(coarse.level, StressLevel::Coarse);
+    assert!(coarse.warm, "solved from the last state: {coarse:?}");
+    // ...then the fine one, warm from its last state.
+    step_until(&mut h, &mut frames_s, &mut busy, |app| {
+        app.stress().live_settled()
+    });
+    let after = h.state().overlays().stress.clone().expect("an overlay");
+    assert_eq!(after.level, StressLevel::Fine);
+    assert!(after.converged && after.warm, "{after:?}");
+    // Flexion shortens the biceps, and its stress field changes with the stretch.
+    assert!(
+        after.stretch < before.stretch - 0.05,
+        "{} -> {}",
+        before.stretch,
+        after.stretch
+    );
+    assert_ne!(after.median_von_mises_pa, before.median_von_mises_pa);
+    // The live result is the cold solve of the same state, to the solver's tolerance.
+    let mut cold =
+        StressSolid::new(catalogue_entry("biceps_long"), StressLevel::Fine).expect("solid");
+    assert!(cold.solve(after.stretch, after.activation).converged);
+    let t_cold = cold.problem().tension_n(cold.workspace());
+    assert!(
+        (after.force_n - t_cold).abs() < 1e-6 * t_cold.abs(),
+        "live {} N, cold {t_cold} N",
+        after.force_n
+    );
+    // Frames went on while the solves ran (a frame that waited for one would find none
+    // running), none held up beyond its budget: 100 ms in a debug build on the software
+    // renderer, where the fine solid's warm solve alone takes longer.
+    assert!(busy >= 3, "only {busy} frames while a solve ran");
+    assert!(
+        after.solve_s > 0.1,
+        "the fine warm solve took {} s",
+        after.solve_s
+    );
+    let mut sorted = frames_s.clone();
+    sorted.sort_by(f64::total_cmp);
+    let worst = sorted.last().copied().unwrap_or(0.0);
+    common::say(&format!(
+        "live stress: {} frames, median {:.1} ms, worst {:.1} ms, {busy} while a solve ran; \
+         warm solves: coarse {:.0} ms ({} Newton), fine {:.0} ms ({} Newton)",
+        sorted.len(),
+        1e3 * sorted[sorted.len() / 2],
+        1e3 * worst,
+        1e3 * coarse.solve_s,
+        coarse.newton_iterations,
+        1e3 * after.solve_s,
+        after.newton_iterations
+    ));
+    assert!(worst < 0.1, "a frame took {:.0} ms", 1e3 * worst);
+    h.get_by_label("Muscles").click_accesskit();
+    h.run_steps(1);
     h.get_by_label("Close-up").click_accesskit();
     h.run_steps(2);
     let img = h.render().expect("render");
