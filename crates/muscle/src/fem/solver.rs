@@ -1605,7 +1605,7 @@ fn broyden_step(z: &mut [f64], steps: &[Vec<f64>]) -> bool {
     for pair in steps.windows(2) {
         let (sj, sj1) = (&pair[0], &pair[1]);
         let norm2 = dot(sj, sj);
-        if !(norm2 > 0.0) {
+        if norm2.is_nan() || norm2 <= 0.0 {
             return false;
         }
         let c = dot(sj, z) / norm2;
@@ -1615,7 +1615,7 @@ fn broyden_step(z: &mut [f64], steps: &[Vec<f64>]) -> bool {
     }
     let norm2 = dot(last, last);
     let denom = 1.0 - dot(last, z) / norm2;
-    if !(norm2 > 0.0 && denom.abs() > 1e-8) {
+    if norm2.is_nan() || norm2 <= 0.0 || denom.is_nan() || denom.abs() <= 1e-8 {
         return false;
     }
     z.iter_mut().for_each(|zi| *zi /= denom);
