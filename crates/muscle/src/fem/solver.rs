@@ -1314,7 +1314,9 @@ struct StepIterations {
 /// triangular solve, against a tangent assembly and a factorisation. Near the solution the
 /// tangent changes little from one iterate to the next, and chord steps do most of the work
 /// (the method of tangent reuse of Shamanskii; Kelley, *Solving Nonlinear Equations with
-/// Newton's Method*, SIAM 2003, Sec. 2.3).
+/// Newton's Method*, SIAM 2003, Sec. 2.3). With the pointwise penalty the chord steps after a
+/// whole Newton step are Broyden's ([`broyden_step`]), and once one of them has been kept the
+/// next are kept on the laxer [`FemOptions::broyden_ratio`].
 fn newton_step(
     model: &FemModel,
     ws: &mut FemWorkspace,

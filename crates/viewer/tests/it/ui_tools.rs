@@ -490,8 +490,8 @@ fn the_live_stress_overlay_follows_the_elbow_without_holding_up_a_frame() {
         after.force_n
     );
     // Frames went on while the solves ran (a frame that waited for one would find none
-    // running), none held up beyond its budget: 100 ms in a debug build on the software
-    // renderer, where the fine solid's warm solve alone takes longer.
+    // running), none held up beyond its budget: 100 ms for the app's frame (its `ui` and
+    // egui's layout) in a debug build, where the fine solid's warm solve alone takes longer.
     assert!(busy >= 3, "only {busy} frames while a solve ran");
     assert!(
         after.solve_s > 0.1,
