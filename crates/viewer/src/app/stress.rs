@@ -230,7 +230,9 @@ impl StressPanel {
             self.set_live(live);
         }
         ui.horizontal(|ui| {
-            ui.add(egui::Slider::new(&mut self.activation, 0.0..=1.0).text("activation"));
+            ui.add(
+                egui::Slider::new(&mut self.activation, 0.0..=1.0).text("activation of the curves"),
+            );
             if self.running() {
                 ui.spinner();
             } else if ui
