@@ -32,7 +32,7 @@ use stage::export::MotionClip;
 
 use super::Ctx;
 use super::file_dialog::Purpose;
-use super::jobs::Job;
+use super::jobs::{Job, JobContext};
 use crate::extract::{MotionTargetKind, MotionTargetView};
 
 /// How a motion was solved.
@@ -189,6 +189,19 @@ fn solve_file(
 /// shorter re-plans finish and are shown, so that the motion follows a drag that never
 /// pauses; a longer one gives way to the latest edit.
 pub const REPLAN_PATIENCE_S: f64 = 0.1;
+
+/// The progress callback of a motion job: reports each iteration, stops once cancelled.
+fn reporter(
+    cx: &JobContext<MotionProgress>,
+) -> impl FnMut(&MotionProgress) -> ControlFlow<()> + '_ {
+    move |r: &MotionProgress| {
+        if cx.cancelled() {
+            return ControlFlow::Break(());
+        }
+        cx.report(*r);
+        ControlFlow::Continue(())
+    }
+}
 
 /// A target of the motion that a drag moves.
 #[derive(Debug, Clone, PartialEq)]
@@ -367,13 +380,7 @@ impl MotionPanel {
         let path = PathBuf::from(self.path.trim());
         let name = format!("the motion solver for {}", path.display());
         let spawned = Job::spawn(&name, move |cx| {
-            let mut progress = |r: &MotionProgress| {
-                if cx.cancelled() {
-                    return ControlFlow::Break(());
-                }
-                cx.report(*r);
-                ControlFlow::Continue(())
-            };
+            let mut progress = reporter(cx);
             solve_file(&path, &mut progress)
         });
         self.spawned(spawned, SolveKind::Cold);
@@ -467,13 +474,7 @@ impl MotionPanel {
         if !self.pending.is_empty() {
             let edits: Vec<MotionEdit> = self.pending.drain(..).map(|(_, e)| e).collect();
             let spawned = Job::spawn("the motion re-planner", move |cx| {
-                let mut progress = |r: &MotionProgress| {
-                    if cx.cancelled() {
-                        return ControlFlow::Break(());
-                    }
-                    cx.report(*r);
-                    ControlFlow::Continue(())
-                };
+                let mut progress = reporter(cx);
                 let mut motion = Ok(());
                 for e in edits {
                     if let Err(err) = session.apply(e) {
@@ -499,13 +500,7 @@ impl MotionPanel {
         } else if self.final_wanted {
             self.final_wanted = false;
             let spawned = Job::spawn("the motion solver", move |cx| {
-                let mut progress = |r: &MotionProgress| {
-                    if cx.cancelled() {
-                        return ControlFlow::Break(());
-                    }
-                    cx.report(*r);
-                    ControlFlow::Continue(())
-                };
+                let mut progress = reporter(cx);
                 let mut cold = match MotionSession::new(session.scene().clone()) {
                     Ok(c) => c,
                     Err(e) => {
