@@ -695,7 +695,12 @@ impl MotionPanel {
                 }
             } else if ui
                 .button("Predict motion")
-                .on_hover_text("Solve the motion scene (the format of `mannequin motion`)")
+                .on_hover_text(if self.edited {
+                    "Solve the motion scene file again: the moved targets, not yet saved, are \
+                     dropped"
+                } else {
+                    "Solve the motion scene (the format of `mannequin motion`)"
+                })
                 .clicked()
             {
                 self.start();
@@ -745,6 +750,16 @@ impl MotionPanel {
         }
         if let Some(e) = &self.error {
             ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
+        }
+        if self.edited {
+            ui.label(
+                egui::RichText::new(
+                    "moved targets not saved: Save motion scene... keeps them (Predict motion \
+                     reads the file again)",
+                )
+                .small()
+                .color(egui::Color32::from_rgb(255, 200, 120)),
+            );
         }
         if self.motion.is_some() {
             ui.label(
