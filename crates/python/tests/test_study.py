@@ -35,8 +35,9 @@ def test_the_table_equals_the_command_lines(cli, tmp_path):
 
     path.write_text(json.dumps(spec))
     run_cli(cli, "study", path, "--csv", tmp_path / "cli.csv", "--quiet")
-    cli_table = pd.read_csv(tmp_path / "cli.csv", keep_default_na=False,
-                            float_precision="round_trip")
+    # pandas 3 parses floats to the nearest double by default (its `float_precision` is
+    # deprecated), so the CLI's shortest round-trip numbers read back exactly.
+    cli_table = pd.read_csv(tmp_path / "cli.csv", keep_default_na=False)
     study = Study(spec)
     table = run(study, progress=False)
     assert list(table.columns) == list(cli_table.columns)
