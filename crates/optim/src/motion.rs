@@ -92,6 +92,7 @@
 
 pub mod bspline;
 pub mod scene;
+pub mod stance;
 
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -106,6 +107,8 @@ use skeleton::rnea_derivatives::{RneaDerivatives, rnea_derivatives};
 use skeleton::{Data, Model, SkeletonError};
 
 pub use bspline::{BSpline, BasisAt};
+pub use stance::StanceSpec;
+use stance::{Closure, ClosureDerivatives, Stance};
 
 use crate::sqp::{IterationInfo, NlpProblem, SolveReport, SqpOptions, SqpSolver, SqpStart};
 
@@ -485,6 +488,10 @@ pub struct MotionSpec {
     /// on the 9 kg lift 10 cm left out the forearm-pelvis pair that the solution then hit,
     /// and the second round doubled the solve time.
     pub collision_activation_m: f64,
+    /// Double support ([`stance`]): both feet pinned where the initial posture puts them, the
+    /// legs following the pelvis, the ground's reaction balanced over the feet. `None`: the
+    /// model's root is fixed in the world (the upper body). Default `None`.
+    pub stance: Option<StanceSpec>,
 }
 
 impl MotionSpec {
@@ -525,6 +532,7 @@ impl MotionSpec {
             collision_sharpness: 300.0,
             collision_margin_m: 0.005,
             collision_activation_m: 0.2,
+            stance: None,
         }
     }
 }
@@ -593,6 +601,23 @@ pub struct MotionProblem {
     /// Softmax weight times `d r / d |d|^2` of every pair and grid point, `n_grid x n_pairs`.
     col_w: Vec<f64>,
     last_energy: EnergyBreakdown,
+    /// The double support, when the spec asks for it.
+    stance: Option<Stance>,
+    /// First variable of each DOF's free control points (`usize::MAX` for a leg DOF of the
+    /// double support, which is not a variable).
+    var0: Vec<usize>,
+    /// Number of DOF with variables.
+    n_spline: usize,
+    /// RNEA's torques on the grid, before the ground's reaction (`n_grid x nv`).
+    tau_raw: Vec<f64>,
+    /// With double support, per grid point: the closure and the ground wrench.
+    closures: Vec<Closure>,
+    wrench: Vec<[f64; 6]>,
+    /// Softmax weights of the double support's rows, `n_grid x rows`.
+    stance_w: Vec<f64>,
+    /// Postures on the collision grid (`n_collision_grid x nv`), and their closures.
+    coll_q: Vec<f64>,
+    coll_closures: Vec<Closure>,
     /// Supply [`MotionProblem::gauss_newton_diagonal`] as the initial Hessian. Default true.
     pub use_diagonal: bool,
     /// How `d tau / d q` and `d tau / d qd` are computed. Default analytic.
@@ -613,6 +638,14 @@ struct Partials {
     tm: Vec<f64>,
     q: Vec<f64>,
     qd: Vec<f64>,
+    /// With double support: the closure's derivatives, the ground wrench's derivatives
+    /// (`dw[x][j * 6 + r]`, x = q, qd, qdd), the objective's extra `d phi / d q` through the
+    /// legs' velocities, and workspaces.
+    kd: ClosureDerivatives,
+    dw: [Vec<f64>; 3],
+    phi_q: Vec<f64>,
+    work: Data,
+    scratch: Vec<f64>,
 }
 
 /// The workspace of the collision rows of the inequality Jacobian.
@@ -824,7 +857,46 @@ impl MotionProblem {
         };
         let nc = spec.control_points;
         let data = Data::new(&model);
+        let stance = match spec.stance {
+            Some(st) => Some(Stance::new(&model, st, &spec.q_initial, &spec.q_final)?),
+            None => None,
+        };
+        let mut var0 = vec![0usize; n];
+        let mut n_spline = 0;
+        for (j, v) in var0.iter_mut().enumerate() {
+            if stance.as_ref().is_some_and(|st| st.dependent[j]) {
+                *v = usize::MAX;
+            } else {
+                *v = n_spline * (nc - 2 * tie);
+                n_spline += 1;
+            }
+        }
+        if let Some(st) = &stance {
+            for v in &spec.via {
+                if (0..n).any(|j| st.dependent[j] && model.is_ancestor_or_self(j, v.joint)) {
+                    return invalid(
+                        "a via point on a leg: the double support moves the legs, not the path",
+                    );
+                }
+            }
+        }
+        let nkc = 2 * nk - 1;
+        let n_stance_rows = stance.as_ref().map_or(0, Stance::n_rows);
+        let mut q_grid = vec![0.0; nk * n];
+        let mut coll_q = vec![0.0; nkc * n];
+        for row in q_grid.chunks_mut(n).chain(coll_q.chunks_mut(n)) {
+            row.copy_from_slice(&spec.q_initial);
+        }
         let mut p = MotionProblem {
+            stance,
+            var0,
+            n_spline,
+            tau_raw: vec![0.0; nk * n],
+            closures: vec![Closure::default(); nk],
+            wrench: vec![[0.0; 6]; nk],
+            stance_w: vec![0.0; nk * n_stance_rows],
+            coll_q,
+            coll_closures: vec![Closure::default(); nkc],
             n,
             nc,
             tie,
@@ -837,7 +909,7 @@ impl MotionProblem {
             f_scale: 1.0,
             data,
             ctrl: vec![0.0; n * nc],
-            q: vec![0.0; nk * n],
+            q: q_grid,
             qd: vec![0.0; nk * n],
             qdd: vec![0.0; nk * n],
             tau: vec![0.0; nk * n],
@@ -853,20 +925,25 @@ impl MotionProblem {
                 tm: vec![0.0; n],
                 q: vec![0.0; n],
                 qd: vec![0.0; n],
+                kd: ClosureDerivatives::default(),
+                dw: [vec![0.0; 6 * n], vec![0.0; 6 * n], vec![0.0; 6 * n]],
+                phi_q: vec![0.0; n],
+                work: Data::new(&model),
+                scratch: vec![0.0; n],
             },
             phi_tau: vec![0.0; n],
             phi_qd: vec![0.0; n],
             jac3: vec![DVec3::ZERO; n],
-            jac_tau_t: vec![0.0; n * n * (nc - 2 * tie)],
+            jac_tau_t: vec![0.0; n * n_spline * (nc - 2 * tie)],
             candidates: Vec::new(),
             pair_dofs: Vec::new(),
             pair_dof_start: Vec::new(),
             eligible: Vec::new(),
             active: Vec::new(),
-            collision_basis: (0..2 * nk - 1)
+            collision_basis: (0..nkc)
                 .map(|i| spline.basis(spec.duration_s * i as f64 / (2 * nk - 2).max(1) as f64))
                 .collect(),
-            sphere_pos: vec![DVec3::ZERO; (2 * nk - 1) * spec.spheres.len()],
+            sphere_pos: vec![DVec3::ZERO; nkc * spec.spheres.len()],
             coll: CollisionScratch {
                 data: Data::new(&model),
                 q: vec![0.0; n],
@@ -882,6 +959,28 @@ impl MotionProblem {
             spec,
         };
         p.select_collision_pairs()?;
+        if p.stance.is_some() && p.spec.static_ends {
+            // The end postures are given, at rest: they must stand in balance.
+            p.set_control_points(&p.initial_guess());
+            p.evaluate_values()?;
+            if let Some(st) = &p.stance {
+                for (what, k) in [("initial", 0), ("final", p.times.len() - 1)] {
+                    let (cop, _) = st.centre_of_pressure(&p.wrench[k]);
+                    let inside = st.inside_distance(cop);
+                    if inside < st.spec.cop_margin_m - 1e-9 {
+                        return invalid(format!(
+                            "the {what} posture is out of balance: its centre of pressure \
+                             ({:.3}, {:.3}) m is {:.1} mm inside the support polygon, less than \
+                             the margin of {:.1} mm",
+                            cop[0],
+                            cop[1],
+                            inside * 1e3,
+                            st.spec.cop_margin_m * 1e3
+                        ));
+                    }
+                }
+            }
+        }
         // Scale the objective to about 1 at the initial guess.
         let x0 = p.initial_guess();
         p.activate_collision_pairs(&x0)?;
@@ -933,6 +1032,18 @@ impl MotionProblem {
     ) -> Result<(), MotionError> {
         check_end_posture(&self.spec.model, "q_initial", q_initial)?;
         check_end_posture(&self.spec.model, "q_final", q_final)?;
+        if let (Some(old), Some(spec)) = (&self.stance, self.spec.stance) {
+            let st = Stance::new(&self.model, spec, q_initial, q_final)?;
+            let moved = old
+                .legs
+                .iter()
+                .zip(&st.legs)
+                .any(|(a, b)| (a.target.translation - b.target.translation).length() > 1e-9);
+            if moved || st.rows.len() != old.rows.len() {
+                return invalid("an end posture moves the pinned feet");
+            }
+            self.stance = Some(st);
+        }
         self.spec.q_initial.copy_from_slice(q_initial);
         self.spec.q_final.copy_from_slice(q_final);
         self.select_collision_pairs()
@@ -951,7 +1062,10 @@ impl MotionProblem {
             for c in self.tie..self.nc - self.tie {
                 let s = self.spline.greville(c) / t_end;
                 let s = s * s * (3.0 - 2.0 * s);
-                if let Some(v) = x.get_mut(j * self.nf + c - self.tie) {
+                if self.var0[j] == usize::MAX {
+                    continue;
+                }
+                if let Some(v) = x.get_mut(self.var0[j] + c - self.tie) {
                     *v = (*v + da * (1.0 - s) + db * s)
                         .clamp(self.spec.model.lower[j], self.spec.model.upper[j]);
                 }
@@ -1031,11 +1145,21 @@ impl MotionProblem {
                     .joint
                     .is_some_and(|j| self.model.is_ancestor_or_self(dof, j))
             };
+            // With double support the root moves the legs through the closure, not rigidly;
+            // the legs' own DOF are not variables.
+            let root = |dof: usize| {
+                self.stance
+                    .as_ref()
+                    .is_some_and(|st| st.root.contains(&dof))
+            };
             self.pair_dofs.clear();
             self.pair_dof_start = vec![0];
             for &(a, b) in &self.candidates {
                 for dof in 0..self.n {
-                    if moves(a, dof) != moves(b, dof) {
+                    if self.var0[dof] == usize::MAX {
+                        continue;
+                    }
+                    if moves(a, dof) != moves(b, dof) || root(dof) {
                         self.pair_dofs.push(dof);
                     }
                 }
@@ -1139,7 +1263,7 @@ impl MotionProblem {
 
     /// Number of design variables, `nv (control_points - 4)` (`- 6` with static ends).
     pub fn n_variables(&self) -> usize {
-        self.n * self.nf
+        self.n_spline * self.nf
     }
 
     /// Objective scale: the solver minimises `f_scale * objective` (about 1 at the initial
@@ -1155,11 +1279,14 @@ impl MotionProblem {
         let mut x = vec![0.0; self.n_variables()];
         let t_end = self.spline.duration();
         for j in 0..self.n {
+            if self.var0[j] == usize::MAX {
+                continue;
+            }
             let (a, b) = (self.spec.q_initial[j], self.spec.q_final[j]);
             for c in self.tie..self.nc - self.tie {
                 let s = self.spline.greville(c) / t_end;
                 let v = a + (b - a) * s * s * (3.0 - 2.0 * s);
-                x[j * self.nf + c - self.tie] =
+                x[self.var0[j] + c - self.tie] =
                     v.clamp(self.spec.model.lower[j], self.spec.model.upper[j]);
             }
         }
@@ -1173,48 +1300,98 @@ impl MotionProblem {
     }
 
     fn set_control_points(&mut self, x: &[f64]) {
-        let (nc, nf, tie) = (self.nc, self.nf, self.tie);
+        let (nc, tie) = (self.nc, self.tie);
         for j in 0..self.n {
             let row = &mut self.ctrl[j * nc..(j + 1) * nc];
             let (a, b) = (self.spec.q_initial[j], self.spec.q_final[j]);
             row[..tie].fill(a);
             row[nc - tie..].fill(b);
+            if self.var0[j] == usize::MAX {
+                // A leg of the double support: no profile of its own (the legs follow the
+                // pelvis); its control points are its end values.
+                let s = nc / 2;
+                row[..s].fill(a);
+                row[s..].fill(b);
+                continue;
+            }
             for c in tie..nc - tie {
-                row[c] = x.get(j * nf + c - tie).copied().unwrap_or(f64::NAN);
+                row[c] = x.get(self.var0[j] + c - tie).copied().unwrap_or(f64::NAN);
             }
         }
     }
 
-    /// Fills `q`, `qd`, `qdd`, `tau` on the grid from the current control points.
+    /// Fills `q`, `qd`, `qdd`, `tau` on the grid from the current control points (with
+    /// double support: the legs solved, the ground's reaction taken off the torques), and
+    /// the postures and sphere centres on the collision grid.
     fn evaluate_values(&mut self) -> Result<(), SkeletonError> {
         let (n, nc) = (self.n, self.nc);
-        for (k, b) in self.basis.iter().enumerate() {
-            for j in 0..n {
-                let [v, d, dd] = b.apply(&self.ctrl[j * nc..(j + 1) * nc]);
-                self.q[k * n + j] = v;
-                self.qd[k * n + j] = d;
-                self.qdd[k * n + j] = dd;
-            }
+        let MotionProblem {
+            ref model,
+            ref mut data,
+            ref stance,
+            ref basis,
+            ref ctrl,
+            ref var0,
+            ref mut q,
+            ref mut qd,
+            ref mut qdd,
+            ref mut tau,
+            ref mut tau_raw,
+            ref mut closures,
+            ref mut wrench,
+            ..
+        } = *self;
+        for (k, b) in basis.iter().enumerate() {
             let r = k * n..(k + 1) * n;
-            forward_kinematics(&self.model, &mut self.data, &self.q[r.clone()])?;
+            for j in 0..n {
+                if var0[j] == usize::MAX {
+                    continue;
+                }
+                let [v, d, dd] = b.apply(&ctrl[j * nc..(j + 1) * nc]);
+                q[k * n + j] = v;
+                qd[k * n + j] = d;
+                qdd[k * n + j] = dd;
+            }
+            match stance {
+                Some(st) => {
+                    // The legs start from their last solution at this time.
+                    st.solve_legs(model, data, &mut q[r.clone()])?;
+                    closures[k] =
+                        st.leg_rates(model, data, &mut qd[r.clone()], &mut qdd[r.clone()])?;
+                }
+                None => forward_kinematics(model, data, &q[r.clone()])?,
+            }
             rnea(
-                &self.model,
-                &mut self.data,
-                &self.q[r.clone()],
-                &self.qd[r.clone()],
-                &self.qdd[r.clone()],
+                model,
+                data,
+                &q[r.clone()],
+                &qd[r.clone()],
+                &qdd[r.clone()],
                 &[],
-                &mut self.tau[r],
+                &mut tau_raw[r.clone()],
             )?;
+            tau[r.clone()].copy_from_slice(&tau_raw[r.clone()]);
+            if let Some(st) = stance {
+                wrench[k] = st.apply_contact(&closures[k], &mut tau[r]);
+            }
         }
         let ns = self.spec.spheres.len();
         if ns > 0 {
             for k in 0..self.collision_basis.len() {
                 let b = self.collision_basis[k];
+                let row = &mut self.coll_q[k * n..(k + 1) * n];
                 for j in 0..n {
-                    self.qbuf[j] = b.apply(&self.ctrl[j * nc..(j + 1) * nc])[0];
+                    if self.var0[j] != usize::MAX {
+                        row[j] = b.apply(&self.ctrl[j * nc..(j + 1) * nc])[0];
+                    }
                 }
-                forward_kinematics(&self.model, &mut self.data, &self.qbuf)?;
+                match &self.stance {
+                    Some(st) => {
+                        st.solve_legs(&self.model, &mut self.data, row)?;
+                        self.coll_closures[k] = st.closure(&self.model, &self.data)?;
+                    }
+                    None => forward_kinematics(&self.model, &mut self.data, row)?,
+                }
                 for s in 0..ns {
                     self.sphere_pos[k * ns + s] = self.sphere_center(&self.spec.spheres[s]);
                 }
@@ -1222,6 +1399,59 @@ impl MotionProblem {
         }
         self.last_energy = self.energy_of_grid();
         Ok(())
+    }
+
+    /// The double support's rows (leg ranges, then balance) from the last evaluation; leaves
+    /// their softmax weights (times `d r / d q` for the ranges) in `stance_w`.
+    fn stance_constraints(&mut self, out: &mut [f64]) {
+        let Some(st) = &self.stance else {
+            return;
+        };
+        let n = self.n;
+        let nk = self.times.len();
+        let nr = st.n_rows();
+        let beta = st.spec.leg_range_sharpness;
+        for li in 0..12 {
+            let dof = st.legs[li / 6].dofs[li % 6];
+            let mid = 0.5 * (st.leg_upper[li] + st.leg_lower[li]);
+            let half = 0.5 * (st.leg_upper[li] - st.leg_lower[li]);
+            let ratio = |k: usize| {
+                let u = (self.q[k * n + dof] - mid) / half;
+                (u * u, 2.0 * u / half)
+            };
+            let rmax = (0..nk)
+                .map(|k| ratio(k).0)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let mut sum = 0.0;
+            for k in 0..nk {
+                let (r, dr) = ratio(k);
+                let e = (beta * (r - rmax)).exp();
+                sum += e;
+                self.stance_w[k * nr + li] = e * dr;
+            }
+            for k in 0..nk {
+                self.stance_w[k * nr + li] /= sum;
+            }
+            out[li] = 1.0 - (rmax + sum.ln() / beta);
+        }
+        let beta = st.spec.balance_sharpness;
+        for (e, row) in st.rows.iter().enumerate() {
+            let g = |k: usize| {
+                let w = &self.wrench[k];
+                (0..6).map(|i| row.l[i] * w[i]).sum::<f64>() + row.offset
+            };
+            let gmin = (0..nk).map(g).fold(f64::INFINITY, f64::min);
+            let mut sum = 0.0;
+            for k in 0..nk {
+                let v = (-beta * (g(k) - gmin)).exp();
+                sum += v;
+                self.stance_w[k * nr + 12 + e] = v;
+            }
+            for k in 0..nk {
+                self.stance_w[k * nr + 12 + e] /= sum;
+            }
+            out[12 + e] = gmin - sum.ln() / beta;
+        }
     }
 
     fn energy_of_grid(&self) -> EnergyBreakdown {
@@ -1303,19 +1533,28 @@ impl MotionProblem {
         jac_ineq: &mut [f64],
     ) -> Result<(), SkeletonError> {
         let (n, nc, nf, tie) = (self.n, self.nc, self.nf, self.tie);
-        let nx = n * nf;
+        let nx = self.n_variables();
+        let nsr = self.stance.as_ref().map_or(0, Stance::n_rows);
         self.set_control_points(x);
         self.evaluate_values()?;
         *f = self.f_scale * self.objective_value();
-        let (c_torque, c_collision) = c_ineq.split_at_mut(n);
+        let (c_torque, c_rest) = c_ineq.split_at_mut(n);
+        let (c_stance, c_collision) = c_rest.split_at_mut(nsr);
         self.torque_limit_constraints(c_torque);
+        self.stance_constraints(c_stance);
         self.collision_constraints(c_collision);
         // Via points.
         for v in 0..self.spec.via.len() {
             let via = self.spec.via[v];
             let b = self.via_basis[v];
             for j in 0..n {
-                self.qbuf[j] = b.apply(&self.ctrl[j * nc..(j + 1) * nc])[0];
+                // A via point is never on a leg of the double support, whose angles
+                // (left at the initial posture's) do not move it.
+                self.qbuf[j] = if self.var0[j] == usize::MAX {
+                    self.spec.q_initial[j]
+                } else {
+                    b.apply(&self.ctrl[j * nc..(j + 1) * nc])[0]
+                };
             }
             forward_kinematics(&self.model, &mut self.data, &self.qbuf)?;
             let p = point_jacobian(
@@ -1331,13 +1570,16 @@ impl MotionProblem {
             c_eq[3 * v + 2] = d.z;
             if want_derivatives {
                 for j in 0..n {
+                    if self.var0[j] == usize::MAX {
+                        continue;
+                    }
                     let col = self.jac3[j];
                     for c in 0..4 {
                         let cc = b.first + c;
                         if !(tie..nc - tie).contains(&cc) {
                             continue;
                         }
-                        let xi = j * nf + cc - tie;
+                        let xi = self.var0[j] + cc - tie;
                         let w = b.n[0][c];
                         jac_eq[(3 * v) * nx + xi] += col.x * w;
                         jac_eq[(3 * v + 1) * nx + xi] += col.y * w;
@@ -1360,6 +1602,14 @@ impl MotionProblem {
             ref qd,
             ref qdd,
             ref tau,
+            ref tau_raw,
+            ref stance,
+            ref closures,
+            ref wrench,
+            ref stance_w,
+            ref var0,
+            ref coll_q,
+            ref coll_closures,
             ref lse,
             ref mut partials,
             ref mut phi_tau,
@@ -1371,12 +1621,19 @@ impl MotionProblem {
             ref collision_basis,
             ref col_w,
             ref sphere_pos,
-            ref ctrl,
             ref mut coll,
             derivatives,
             ..
         } = *self;
-        let (torque_jac, collision_rows) = jac_ineq.split_at_mut(n * nx);
+        let (torque_jac, rest) = jac_ineq.split_at_mut(n * nx);
+        let (stance_rows, collision_rows) = rest.split_at_mut(nsr * nx);
+        let support = stance.as_ref().map(|st| StanceGrid {
+            stance: st,
+            closures,
+            wrench,
+            weights: stance_w,
+            rows: stance_rows,
+        });
         torque_rows(
             model,
             derivatives,
@@ -1384,24 +1641,28 @@ impl MotionProblem {
             basis,
             weights,
             f_scale,
-            [q, qd, qdd, tau],
+            [q, qd, qdd, tau, tau_raw],
             lse,
-            d,
+            (d, var0),
             partials,
             (phi_tau, phi_qd),
             jac_tau_t,
             grad,
+            support,
         )?;
         collision_jacobian(
             model,
             &spec.spheres,
             candidates,
             (pair_dofs, pair_dof_start),
-            collision_basis,
             col_w,
             sphere_pos,
-            ctrl,
-            d,
+            (
+                collision_basis,
+                coll_q,
+                stance.as_ref().map(|st| (st, &coll_closures[..])),
+            ),
+            (d, var0),
             coll,
             collision_rows,
         )?;
@@ -1411,6 +1672,35 @@ impl MotionProblem {
             }
         }
         Ok(())
+    }
+
+    /// The posture, velocities and accelerations at time `t` (clamped to `[0, T]`) of the
+    /// motion of variables `x`; with double support the legs solved onto the feet (from the
+    /// nearest grid point's legs of the last evaluation). Allocates.
+    pub fn state_at(&mut self, x: &[f64], t: f64) -> Result<State, MotionError> {
+        if x.len() != self.n_variables() || !x.iter().all(|v| v.is_finite()) || !t.is_finite() {
+            return invalid("the variables have the wrong length or are not finite");
+        }
+        self.set_control_points(x);
+        let n = self.n;
+        let t = t.clamp(0.0, self.spline.duration());
+        let b = self.spline.basis(t);
+        let k = ((t / self.spline.duration()) * (self.times.len() - 1) as f64).round() as usize;
+        let k = k.min(self.times.len() - 1);
+        let mut q = self.q[k * n..(k + 1) * n].to_vec();
+        let mut qd = vec![0.0; n];
+        let mut qdd = vec![0.0; n];
+        for j in 0..n {
+            if self.var0[j] == usize::MAX {
+                continue;
+            }
+            [q[j], qd[j], qdd[j]] = b.apply(&self.ctrl[j * self.nc..(j + 1) * self.nc]);
+        }
+        if let Some(st) = &self.stance {
+            st.solve_legs(&self.model, &mut self.data, &mut q)?;
+            st.leg_rates(&self.model, &self.data, &mut qd, &mut qdd)?;
+        }
+        Ok((q, qd, qdd))
     }
 
     /// The trajectory and its torques for variables `x` (e.g. the solution): grid times,
@@ -1443,10 +1733,20 @@ impl MotionProblem {
             }
         }
         let mut min_fine = min_grid;
+        let mut cop_m = Vec::new();
+        let mut cop_margin = f64::INFINITY;
+        if let Some(st) = &self.stance {
+            for w in &self.wrench {
+                let (p, _) = st.centre_of_pressure(w);
+                cop_m.push(p);
+                cop_margin = cop_margin.min(st.inside_distance(p));
+            }
+        }
+        let mut cop_margin_fine = cop_margin;
         // Between the grid points.
         let mut max_ratio_fine = max_ratio.clone();
         let fine = 4 * (nk - 1);
-        let mut qf = vec![0.0; n];
+        let mut qf = self.spec.q_initial.clone();
         let mut qdf = vec![0.0; n];
         let mut qddf = vec![0.0; n];
         let mut tf = vec![0.0; n];
@@ -1454,13 +1754,28 @@ impl MotionProblem {
             let t = self.spline.duration() * s as f64 / fine as f64;
             let b = self.spline.basis(t);
             for j in 0..n {
+                if self.var0[j] == usize::MAX {
+                    continue;
+                }
                 let [v, d, dd] = b.apply(&self.ctrl[j * self.nc..(j + 1) * self.nc]);
                 qf[j] = v;
                 qdf[j] = d;
                 qddf[j] = dd;
             }
-            forward_kinematics(&self.model, &mut self.data, &qf)?;
-            rnea(&self.model, &mut self.data, &qf, &qdf, &qddf, &[], &mut tf)?;
+            match &self.stance {
+                Some(st) => {
+                    st.solve_legs(&self.model, &mut self.data, &mut qf)?;
+                    let cl = st.leg_rates(&self.model, &self.data, &mut qdf, &mut qddf)?;
+                    rnea(&self.model, &mut self.data, &qf, &qdf, &qddf, &[], &mut tf)?;
+                    let w = st.apply_contact(&cl, &mut tf);
+                    let (p, _) = st.centre_of_pressure(&w);
+                    cop_margin_fine = cop_margin_fine.min(st.inside_distance(p));
+                }
+                None => {
+                    forward_kinematics(&self.model, &mut self.data, &qf)?;
+                    rnea(&self.model, &mut self.data, &qf, &qdf, &qddf, &[], &mut tf)?;
+                }
+            }
             for i in 0..n {
                 max_ratio_fine[i] = max_ratio_fine[i].max(self.spec.torque_limits[i].ratio(tf[i]));
             }
@@ -1480,7 +1795,11 @@ impl MotionProblem {
         let mut via_error_m = 0.0f64;
         for (v, b) in self.spec.via.iter().zip(&self.via_basis) {
             for j in 0..n {
-                qf[j] = b.apply(&self.ctrl[j * self.nc..(j + 1) * self.nc])[0];
+                qf[j] = if self.var0[j] == usize::MAX {
+                    self.spec.q_initial[j]
+                } else {
+                    b.apply(&self.ctrl[j * self.nc..(j + 1) * self.nc])[0]
+                };
             }
             forward_kinematics(&self.model, &mut self.data, &qf)?;
             let p = self.data.world_from_joint[v.joint].transform_point3(v.point_in_joint);
@@ -1500,31 +1819,41 @@ impl MotionProblem {
             min_clearance_m,
             min_clearance_fine_m,
             control_points: self.ctrl.clone(),
+            cop_m,
+            ground_wrench: if self.stance.is_some() {
+                self.wrench.clone()
+            } else {
+                Vec::new()
+            },
+            cop_margin_m: self.stance.is_some().then_some(cop_margin),
+            cop_margin_fine_m: self.stance.is_some().then_some(cop_margin_fine),
         })
     }
 }
 
-/// Adds the collision rows of the inequality Jacobian (`rows`: the rows `nv..`, pair after
-/// pair), forward kinematics redone at each collision-grid point where a pair has weight
-/// (`col_w`, from [`MotionProblem::collision_constraints`]).
+/// Adds the collision rows of the inequality Jacobian (`rows`: the rows after the torque
+/// limits and the double support's, pair after pair), from the postures of the collision
+/// grid (`postures`, with double support their closures) where a pair has weight (`col_w`,
+/// from [`MotionProblem::collision_constraints`]).
 #[allow(clippy::too_many_arguments)]
 fn collision_jacobian(
     model: &Model,
     spheres: &[MotionSphere],
     candidates: &[(usize, usize)],
     pair_dofs: (&[usize], &[usize]),
-    collision_basis: &[BasisAt],
     col_w: &[f64],
     sphere_pos: &[DVec3],
-    ctrl: &[f64],
-    d: Dims,
+    postures: CollisionPostures<'_>,
+    layout: (Dims, &[usize]),
     w: &mut CollisionScratch,
     rows: &mut [f64],
 ) -> Result<(), SkeletonError> {
-    let (n, nc, nf) = (d.n, d.nc, d.nf);
-    let nx = n * nf;
+    let (d, var0) = layout;
+    let (n, nf) = (d.n, d.nf);
+    let nx = rows.len() / candidates.len().max(1);
     let ns = spheres.len();
     let np = candidates.len();
+    let (collision_basis, coll_q, support) = postures;
     for (k, b) in collision_basis.iter().enumerate() {
         let weights = &col_w[k * np..(k + 1) * np];
         if weights.iter().all(|v| *v == 0.0) {
@@ -1542,9 +1871,7 @@ fn collision_jacobian(
                 w.used[b] = true;
             }
         }
-        for j in 0..n {
-            w.q[j] = b.apply(&ctrl[j * nc..(j + 1) * nc])[0];
-        }
+        w.q.copy_from_slice(&coll_q[k * n..(k + 1) * n]);
         forward_kinematics(model, &mut w.data, &w.q)?;
         for (s, sp) in spheres.iter().enumerate() {
             if !w.used[s] {
@@ -1556,6 +1883,23 @@ fn collision_jacobian(
                     point_jacobian(model, &w.data, j, sp.center, cols);
                 }
                 None => cols.fill(DVec3::ZERO),
+            }
+            if let Some((st, closures)) = support {
+                // The legs move with the root through the closure.
+                let cl = &closures[k];
+                for s2 in 0..2 {
+                    for r in 0..6 {
+                        let l = st.legs[s2].dofs[r];
+                        let cl_col = cols[l];
+                        if cl_col == DVec3::ZERO {
+                            continue;
+                        }
+                        for (jj, &j) in st.root.iter().enumerate() {
+                            cols[j] += cl_col * cl.g[s2][r][jj];
+                        }
+                        cols[l] = DVec3::ZERO;
+                    }
+                }
             }
         }
         for (p, &(sa, sb)) in candidates.iter().enumerate() {
@@ -1571,7 +1915,7 @@ fn collision_jacobian(
             let (dofs, start) = pair_dofs;
             for &j in &dofs[start[p]..start[p + 1]] {
                 let g = d2.dot(ja[j] - jb[j]);
-                let cols = &mut row[j * nf..(j + 1) * nf];
+                let cols = &mut row[var0[j]..var0[j] + nf];
                 for &(off, [n0, _, _]) in free {
                     cols[off] -= g * n0;
                 }
@@ -1579,6 +1923,17 @@ fn collision_jacobian(
         }
     }
     Ok(())
+}
+
+/// The double support's part of the derivative pass: its compiled stance, the closures and
+/// ground wrenches of the grid, its rows' softmax weights and its rows of the inequality
+/// Jacobian.
+struct StanceGrid<'a> {
+    stance: &'a Stance,
+    closures: &'a [Closure],
+    wrench: &'a [[f64; 6]],
+    weights: &'a [f64],
+    rows: &'a mut [f64],
 }
 
 /// Partial derivatives of the integrand of `objective` at a grid point with torques `tau`
@@ -1699,7 +2054,8 @@ impl Partials {
 
 /// The objective's gradient and the torque-limit rows (transposed, `jac_tau_t[xi * n + i]`,
 /// so that the inner loop runs over the joints `i` with unit stride) over the time grid,
-/// from the partial derivatives of RNEA at each grid point.
+/// from the partial derivatives of RNEA at each grid point; with double support also its
+/// rows (`support`).
 #[allow(clippy::too_many_arguments)]
 fn torque_rows(
     model: &Model,
@@ -1708,17 +2064,20 @@ fn torque_rows(
     basis: &[BasisAt],
     weights: &[f64],
     f_scale: f64,
-    grid: [&[f64]; 4],
+    grid: [&[f64]; 5],
     lse: &[f64],
-    d: Dims,
+    layout: (Dims, &[usize]),
     partials: &mut Partials,
     phi: (&mut [f64], &mut [f64]),
     jac_tau_t: &mut [f64],
     grad: &mut [f64],
+    mut support: Option<StanceGrid<'_>>,
 ) -> Result<(), SkeletonError> {
-    let [q, qd, qdd, tau] = grid;
+    let [q, qd, qdd, tau, tau_raw] = grid;
+    let (d, var0) = layout;
     let (phi_tau, phi_qd) = phi;
-    let (n, nf) = (d.n, d.nf);
+    let n = d.n;
+    let nx = grad.len();
     jac_tau_t.fill(0.0);
     for (k, b) in basis.iter().enumerate() {
         let (free, nfree) = free_points(b, d);
@@ -1733,17 +2092,45 @@ fn torque_rows(
             &q[r.clone()],
             &qd[r.clone()],
             &qdd[r.clone()],
-            &tau[r.clone()],
+            &tau_raw[r.clone()],
         )?;
         integrand_partials(objective, &tau[r.clone()], &qd[r.clone()], phi_tau, phi_qd);
+        if let Some(sg) = &support {
+            let cl = &sg.closures[k];
+            partials.fold(
+                model,
+                sg.stance,
+                cl,
+                [&q[r.clone()], &qd[r.clone()], &qdd[r.clone()]],
+                &tau_raw[r.clone()],
+                &sg.wrench[k],
+            )?;
+            // The objective sees the legs' velocities, which follow the root's.
+            let st = sg.stance;
+            for (jj, &j) in st.root.iter().enumerate() {
+                let (mut extra_q, mut extra_qd) = (0.0, 0.0);
+                for s in 0..2 {
+                    for rr in 0..6 {
+                        let l = st.legs[s].dofs[rr];
+                        extra_q += phi_qd[l] * partials.kd.k1[6 * s + rr][jj];
+                        extra_qd += phi_qd[l] * cl.g[s][rr][jj];
+                    }
+                }
+                partials.phi_q[j] = extra_q;
+                phi_qd[j] += extra_qd;
+            }
+        }
         let w = weights[k] * f_scale;
         let lse = &lse[r];
         for j in 0..n {
+            if var0[j] == usize::MAX {
+                continue;
+            }
             let dq = &partials.dq[j * n..(j + 1) * n];
             let dqd = &partials.dqd[j * n..(j + 1) * n];
             let mass = &partials.mass[j * n..(j + 1) * n];
             // Objective: d phi / d (q_j, qd_j, qdd_j).
-            let (mut gq, mut gqd, mut gqdd) = (0.0, phi_qd[j], 0.0);
+            let (mut gq, mut gqd, mut gqdd) = (partials.phi_q[j], phi_qd[j], 0.0);
             for i in 0..n {
                 let pt = phi_tau[i];
                 gq += pt * dq[i];
@@ -1751,7 +2138,7 @@ fn torque_rows(
                 gqdd += pt * mass[i];
             }
             for &(off, [n0, n1, n2]) in free {
-                let xi = j * nf + off;
+                let xi = var0[j] + off;
                 grad[xi] += w * (gq * n0 + gqd * n1 + gqdd * n2);
                 // Torque limits: d c_i = -sigma_ik d tau_ik.
                 let col = &mut jac_tau_t[xi * n..(xi + 1) * n];
@@ -1760,8 +2147,141 @@ fn torque_rows(
                 }
             }
         }
+        if let Some(sg) = &mut support {
+            let st = sg.stance;
+            let nr = st.n_rows();
+            let wk = &sg.weights[k * nr..(k + 1) * nr];
+            let cl = &sg.closures[k];
+            // Leg ranges: d c = -sigma dr/dq_l, q_l moved by the root through G.
+            for li in 0..12 {
+                let row = &mut sg.rows[li * nx..(li + 1) * nx];
+                for (jj, &j) in st.root.iter().enumerate() {
+                    let g = -wk[li] * cl.g[li / 6][li % 6][jj];
+                    for &(off, [n0, _, _]) in free {
+                        row[var0[j] + off] += g * n0;
+                    }
+                }
+            }
+            // Balance: d c = sigma l . dW.
+            for (e, brow) in st.rows.iter().enumerate() {
+                let sigma = wk[12 + e];
+                if sigma < 1e-14 {
+                    continue;
+                }
+                let row = &mut sg.rows[(12 + e) * nx..(13 + e) * nx];
+                for j in 0..n {
+                    if var0[j] == usize::MAX {
+                        continue;
+                    }
+                    let dot = |x: usize| -> f64 {
+                        let dw = &partials.dw[x][j * 6..j * 6 + 6];
+                        (0..6).map(|i| brow.l[i] * dw[i]).sum()
+                    };
+                    let (aq, aqd, aqdd) = (dot(0), dot(1), dot(2));
+                    for &(off, [n0, n1, n2]) in free {
+                        row[var0[j] + off] += sigma * (aq * n0 + aqd * n1 + aqdd * n2);
+                    }
+                }
+            }
+        }
     }
     Ok(())
+}
+
+impl Partials {
+    /// Turns RNEA's partial derivatives at a grid point of a double support into those of its
+    /// joint torques with respect to the variables' DOF: the legs' columns folded into the
+    /// root's through the closure (then zero), the ground wrench's derivatives in `dw`, the
+    /// feet's wrenches taken off the legs' rows, the root's rows zero. `data` holds the
+    /// forward kinematics at `q` ([`Partials::compute`]).
+    fn fold(
+        &mut self,
+        model: &Model,
+        st: &Stance,
+        cl: &Closure,
+        state: [&[f64]; 3],
+        tau_raw: &[f64],
+        w: &[f64; 6],
+    ) -> Result<(), SkeletonError> {
+        let [q, qd, qdd] = state;
+        let n = q.len();
+        self.kd = st.derivatives(
+            model,
+            &self.data,
+            &mut self.work,
+            cl,
+            q,
+            qd,
+            qdd,
+            tau_raw,
+            w,
+            &mut self.scratch,
+        )?;
+        let kd = &self.kd;
+        for (jj, &j) in st.root.iter().enumerate() {
+            for s in 0..2 {
+                for r in 0..6 {
+                    let l = st.legs[s].dofs[r];
+                    let li = 6 * s + r;
+                    let (g, k1, k2, k3) =
+                        (cl.g[s][r][jj], kd.k1[li][jj], kd.k2[li][jj], kd.k3[li][jj]);
+                    for i in 0..n {
+                        let (tq, tqd, m) = (
+                            self.dq[l * n + i],
+                            self.dqd[l * n + i],
+                            self.mass[l * n + i],
+                        );
+                        self.dq[j * n + i] += tq * g + tqd * k1 + m * k2;
+                        self.dqd[j * n + i] += tqd * g + m * k3;
+                        self.mass[j * n + i] += m * g;
+                    }
+                }
+            }
+        }
+        for leg in &st.legs {
+            for &l in &leg.dofs {
+                self.dq[l * n..(l + 1) * n].fill(0.0);
+                self.dqd[l * n..(l + 1) * n].fill(0.0);
+                self.mass[l * n..(l + 1) * n].fill(0.0);
+            }
+        }
+        let mut arrays = [&mut self.dq, &mut self.dqd, &mut self.mass];
+        for (x, arr) in arrays.iter_mut().enumerate() {
+            let dw = &mut self.dw[x];
+            for j in 0..n {
+                let mut b: [f64; 6] = std::array::from_fn(|i| arr[j * n + st.root[i]]);
+                st.root_solve(cl, &mut b);
+                if x == 0
+                    && let Some(jj) = st.root.iter().position(|&r| r == j)
+                {
+                    for (r, v) in b.iter_mut().enumerate() {
+                        *v += kd.k5[r][jj];
+                    }
+                }
+                dw[j * 6..j * 6 + 6].copy_from_slice(&b);
+                for li in 0..12 {
+                    let l = st.legs[li / 6].dofs[li % 6];
+                    let mut v = 0.0;
+                    for kk in 0..6 {
+                        v += kd.hc[li][kk] * b[kk];
+                    }
+                    arr[j * n + l] -= v;
+                }
+                if x == 0
+                    && let Some(jj) = st.root.iter().position(|&r| r == j)
+                {
+                    for li in 0..12 {
+                        let l = st.legs[li / 6].dofs[li % 6];
+                        arr[j * n + l] -= kd.k6[li][jj];
+                    }
+                }
+                for &i in &st.root {
+                    arr[j * n + i] = 0.0;
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Checks an end posture: one finite value per DOF of `model`, within its range.
@@ -1818,7 +2338,7 @@ impl MotionProblem {
         x: &[f64],
         diag: &mut [f64],
     ) -> Result<(), SkeletonError> {
-        let (n, nc, nf, tie) = (self.n, self.nc, self.nf, self.tie);
+        let (n, nc, tie) = (self.n, self.nc, self.tie);
         self.set_control_points(x);
         self.evaluate_values()?;
         let nk = self.times.len();
@@ -1844,17 +2364,34 @@ impl MotionProblem {
                 &self.q[r.clone()],
                 &self.qd[r.clone()],
                 &self.qdd[r.clone()],
-                &self.tau[r],
+                &self.tau_raw[r.clone()],
             )?;
+            if let Some(st) = &self.stance {
+                self.partials.fold(
+                    &self.model,
+                    st,
+                    &self.closures[k],
+                    [
+                        &self.q[r.clone()],
+                        &self.qd[r.clone()],
+                        &self.qdd[r.clone()],
+                    ],
+                    &self.tau_raw[r],
+                    &self.wrench[k],
+                )?;
+            }
             let w = self.weights[k] * self.f_scale;
             let b = self.basis[k];
             for j in 0..n {
+                if self.var0[j] == usize::MAX {
+                    continue;
+                }
                 for cpt in 0..4 {
                     let cc = b.first + cpt;
                     if !(tie..nc - tie).contains(&cc) {
                         continue;
                     }
-                    let xi = j * nf + cc - tie;
+                    let xi = self.var0[j] + cc - tie;
                     let (n0, n1, n2) = (b.n[0][cpt], b.n[1][cpt], b.n[2][cpt]);
                     let mut s = 0.0;
                     for i in 0..n {
@@ -1885,15 +2422,18 @@ impl NlpProblem for MotionProblem {
         (
             self.n_variables(),
             3 * self.spec.via.len(),
-            self.n + self.candidates.len(),
+            self.n + self.stance.as_ref().map_or(0, Stance::n_rows) + self.candidates.len(),
         )
     }
 
     fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
         for j in 0..self.n {
+            if self.var0[j] == usize::MAX {
+                continue;
+            }
             for c in 0..self.nf {
-                lb[j * self.nf + c] = self.spec.model.lower[j];
-                ub[j * self.nf + c] = self.spec.model.upper[j];
+                lb[self.var0[j] + c] = self.spec.model.lower[j];
+                ub[self.var0[j] + c] = self.spec.model.upper[j];
             }
         }
     }
@@ -1917,6 +2457,17 @@ impl NlpProblem for MotionProblem {
         }
     }
 }
+
+/// A posture with its velocities and accelerations (`q`, `qd`, `qdd`).
+pub type State = (Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// The postures of the collision grid for its Jacobian: the grid's bases, the postures
+/// (`n_collision_grid x nv`) and, with double support, its closures.
+type CollisionPostures<'a> = (
+    &'a [BasisAt],
+    &'a [f64],
+    Option<(&'a Stance, &'a [Closure])>,
+);
 
 /// A trajectory on the grid with its torques (row-major by time: `q[k * nv + i]`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -1947,8 +2498,22 @@ pub struct Trajectory {
     pub min_clearance_m: Option<f64>,
     /// The same on a grid four times finer than the time grid.
     pub min_clearance_fine_m: Option<f64>,
-    /// Control points, `nv x control_points` row-major.
+    /// Control points, `nv x control_points` row-major (with double support the legs' rows
+    /// are their end values: the legs follow the pelvis, see [`stance`]).
     pub control_points: Vec<f64>,
+    /// With double support, the centre of pressure of the ground's reaction on the floor at
+    /// each grid time (world x, y; m); empty otherwise.
+    pub cop_m: Vec<[f64; 2]>,
+    /// With double support, the ground's reaction on both feet together at each grid time:
+    /// force (N) and moment about the world origin (N m), world axes; empty otherwise.
+    pub ground_wrench: Vec<[f64; 6]>,
+    /// With double support, the smallest distance of the centre of pressure inside the
+    /// support polygon on the grid (m; negative: outside).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cop_margin_m: Option<f64>,
+    /// The same on a grid four times finer.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cop_margin_fine_m: Option<f64>,
 }
 
 impl Trajectory {

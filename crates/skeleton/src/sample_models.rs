@@ -172,6 +172,28 @@ pub fn upper_body_21_dofs() -> Vec<String> {
     v
 }
 
+/// The DOF of [`full_body_53`]: every DOF of the body but the fingers' and thumbs' (25 per
+/// hand) and the toes'.
+pub fn full_body_53_dofs(full: &Model) -> Vec<String> {
+    let hand = ["_thumb_", "_index_", "_middle_", "_ring_", "_little_"];
+    full.dof_names
+        .iter()
+        .filter(|n| !hand.iter().any(|h| n.contains(h)) && !n.ends_with("_toe_flexion"))
+        .cloned()
+        .collect()
+}
+
+/// The whole body for motions on both feet: the full model reduced to
+/// [`full_body_53_dofs`] (the pelvis free, spine, neck and head, both arms to the wrists,
+/// both legs to the ankles), the fingers and toes locked at zero and merged into the hands
+/// and feet.
+pub fn full_body_53(a: &Anthropometry) -> Result<Model, SkeletonError> {
+    let full = build_body(a)?;
+    let names = full_body_53_dofs(&full);
+    let keep: Vec<&str> = names.iter().map(String::as_str).collect();
+    crate::reduce::reduced_model(&full, &keep, &full.zero_posture())
+}
+
 /// The founding paper's 21-DOF upper body (waist to right hand) of a body: the full model
 /// reduced to [`upper_body_21_dofs`], every other DOF locked at zero (the pelvis fixed; the
 /// head, left arm and right fingers rigidly merged into their parents).

@@ -19,7 +19,16 @@
 //! ```
 //!
 //! - `model`: `upper_body_21` (the paper's 21-DOF upper body, waist to right hand, pelvis
-//!   fixed: [`skeleton::sample_models::upper_body_21`]) is the only model so far.
+//!   fixed: [`skeleton::sample_models::upper_body_21`], the default) or `full_body` (the
+//!   whole body but the fingers and toes, 53 DOF: [`skeleton::sample_models::full_body_53`])
+//!   standing on both feet: the double support of [`super::stance`] (feet pinned where the
+//!   standing reference posture puts them, the legs following the pelvis, the ground's
+//!   reaction balanced over the feet). Its end postures are given by angles (`posture`;
+//!   the legs' angles are the starting point of their inverse kinematics onto the feet); hand
+//!   targets of its end postures are not supported.
+//! - `stance` (`full_body` only): the options of the double support
+//!   ([`super::StanceSpec`]: `min_knee_flexion_rad`, `cop_margin_m`, `balance_sharpness`,
+//!   `leg_range_sharpness`).
 //! - `initial` / `final`: a `posture` (angles by DOF name, rad; missing DOF at neutral),
 //!   and/or a `hand` target: the posture is then predicted by posture prediction
 //!   ([`crate::ik::solve_posture`]: joint displacement and discomfort, joint ranges, the point
@@ -48,10 +57,11 @@ use std::sync::Arc;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use skeleton::Model;
-use skeleton::sample_models::upper_body_21;
+use skeleton::sample_models::{full_body_53, upper_body_21};
 
 use super::{HandLoad, MotionObjective, MotionProblem, MotionSpec, TorqueDerivatives, TorqueLimit};
 use super::{MotionError, MotionPlanner, MotionProgress, MotionSolution, ViaPoint};
+use super::{StanceSpec, stance::close_legs};
 use super::{default_sqp_options, population_torque_limits, reduced_collision_set};
 use crate::ik::solve_posture;
 use crate::posture::{PostureConstraint, PostureProblem};
@@ -130,9 +140,12 @@ pub struct MotionScene {
     /// The body.
     #[serde(default)]
     pub anthropometry: BodySpec,
-    /// The model: `upper_body_21`.
+    /// The model: `upper_body_21` or `full_body`.
     #[serde(default = "default_model")]
     pub model: String,
+    /// Options of the double support (`full_body` only; defaults when omitted).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stance: Option<StanceSpec>,
     /// Duration `T` (s).
     pub duration_s: f64,
     /// Grid step (s).
@@ -248,13 +261,16 @@ impl MotionScene {
 
     /// Builds the (unloaded) model the scene names, with its stiffness.
     pub fn build_model(&self) -> Result<Model, SceneError> {
-        if self.model != "upper_body_21" {
-            return invalid(format!(
-                "unknown model '{}' (only \"upper_body_21\")",
-                self.model
-            ));
-        }
-        let model = upper_body_21(&self.anthropometry.anthropometry()?)?;
+        let a = self.anthropometry.anthropometry()?;
+        let model = match self.model.as_str() {
+            "upper_body_21" => upper_body_21(&a)?,
+            "full_body" => full_body_53(&a)?,
+            other => {
+                return invalid(format!(
+                    "unknown model '{other}' (\"upper_body_21\" or \"full_body\")"
+                ));
+            }
+        };
         let mut k = model.stiffness.clone();
         for (name, v) in &self.stiffness_nm_per_rad {
             k[model.dof_index(name)?] = *v;
@@ -285,8 +301,25 @@ impl MotionScene {
         }
         let model = self.build_model()?;
         let anthropometry = self.anthropometry.anthropometry()?;
+        let standing = self.model == "full_body";
+        if self.stance.is_some() && !standing {
+            return invalid("stance is for the full_body model only");
+        }
         let mut reports = Vec::new();
         let mut end = |spec: &EndpointSpec, what: &str| -> Result<Vec<f64>, SceneError> {
+            if standing {
+                if spec.hand.is_some() {
+                    return invalid(format!(
+                        "the {what} posture of a full_body motion has a hand target: not \
+                         supported (give its angles)"
+                    ));
+                }
+                let (mut q, _) = end_posture(&model, spec, what)?;
+                // The legs onto the feet of the standing reference posture.
+                close_legs(&model, &model.zero_posture(), &mut q)
+                    .map_err(|e| SceneError::Invalid(format!("the {what} posture: {e}")))?;
+                return Ok(q);
+            }
             let (q, report) = end_posture(&model, spec, what)?;
             if let Some(r) = report {
                 reports.push((what.to_string(), r));
@@ -351,6 +384,9 @@ impl MotionScene {
         }
         spec.static_ends = self.static_ends;
         spec.objective = self.objective;
+        if standing {
+            spec.stance = Some(self.stance.unwrap_or_default());
+        }
         let mut problem =
             MotionProblem::new(spec).map_err(|e| SceneError::Invalid(e.to_string()))?;
         problem.derivatives = self.derivatives;

@@ -8,6 +8,7 @@ mod ik;
 mod measures;
 mod motion;
 mod motion_replan;
+mod motion_stance;
 mod posture_eval;
 mod posture_kkt;
 mod proptest_posture;
