@@ -49,6 +49,10 @@ pub struct MotionOutput {
     /// time grid (m; negative: interpenetration; null without self-collision).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub min_clearance_m: Option<f64>,
+    /// On both feet (`full_body`): the smallest distance of the ground reaction's centre of
+    /// pressure inside the support polygon on a grid four times finer (m; absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cop_margin_m: Option<f64>,
     /// Torques at `t = 0` by DOF name (N m).
     pub initial_torques_nm: BTreeMap<String, f64>,
     /// Torques at `t = T` by DOF name (N m).
@@ -190,6 +194,7 @@ pub fn solve(
         via_error_m: tr.via_error_m,
         collision_pairs,
         min_clearance_m: tr.min_clearance_fine_m,
+        cop_margin_m: tr.cop_margin_fine_m,
         initial_torques_nm: by_name(names, tr.row(&tr.torques_nm, 0)),
         final_torques_nm: by_name(names, tr.row(&tr.torques_nm, last)),
         peak_torques_nm: by_name(names, &peaks),
@@ -388,6 +393,13 @@ pub fn run(
         outln!(
             "self-collision:  {} pairs constrained, smallest clearance {:.1} mm",
             report.collision_pairs,
+            1e3 * c
+        );
+    }
+    if let Some(c) = report.cop_margin_m {
+        outln!(
+            "balance:         centre of pressure at least {:.1} mm inside the feet's support \
+             polygon",
             1e3 * c
         );
     }

@@ -12,6 +12,11 @@
 //! 10 cm up (its end posture predicted again inside the timing), each beside the cold solve
 //! of the edited scene.
 //!
+//! Full body on both feet (`assets/scenes/lift-9kg-legs.json`: the 9 kg lift from a squat,
+//! 53 DOF, the legs closed onto the pinned feet, balance, self-collision, 51 grid points, 82
+//! variables): one cold solve per iteration (`motion_legs/lift_9kg_legs_cold_solve`), to the
+//! scene's iteration limit.
+//!
 //! Run with `cargo bench -p optim --bench motion`.
 
 use std::hint::black_box;
@@ -27,6 +32,11 @@ use optim::sqp::SqpStatus;
 const LIFT: &str = include_str!(concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/../../assets/scenes/lift-9kg.json"
+));
+
+const LIFT_LEGS: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../assets/scenes/lift-9kg-legs.json"
 ));
 
 const LIFT_VIA: &str = include_str!(concat!(
@@ -134,5 +144,22 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, replan, bench);
+fn legs(c: &mut Criterion) {
+    let mut group = c.benchmark_group("motion_legs");
+    group.sample_size(10);
+    let scene = MotionScene::from_json(LIFT_LEGS).expect("the shipped scene parses");
+    let compiled = scene.compile().expect("the scene compiles");
+    group.bench_function("lift_9kg_legs_cold_solve", |b| {
+        b.iter(|| {
+            let mut p = compiled.problem.clone();
+            let sol = solve_motion(&mut p, compiled.options, &mut |_| {})
+                .expect("the solution evaluates");
+            assert!(sol.report.max_violation < 1e-6, "a feasible motion");
+            black_box(sol.objective)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, replan, bench, legs);
 criterion_main!(benches);
