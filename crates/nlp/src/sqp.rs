@@ -67,7 +67,9 @@
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use crate::linalg::{axpy, dot, matvec, matvec_t, norm_inf};
+use crate::linalg::{
+    axpy, cholesky_in_place, dot, inverse_from_cholesky, matvec, matvec_t, norm_inf,
+};
 use crate::qp::{QpHessian, QpOptions, QpProblem, QpSolver, QpStart, QpStatus};
 
 /// Margin of the l1 penalty weights over the multipliers' magnitudes.
@@ -122,6 +124,15 @@ pub trait NlpProblem {
     /// (re)initialised. Return `false` (the default) to use a scaled identity instead.
     fn initial_hessian_diagonal(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
         let _ = (x, diag);
+        false
+    }
+
+    /// Optionally supplies a full symmetric positive definite matrix `h` (`n x n`
+    /// row-major, arriving zeroed) as initial Hessian approximation of the Lagrangian at
+    /// `x`; when it does (returns `true` and `h` factorises), it is used instead of
+    /// [`NlpProblem::initial_hessian_diagonal`]. Default `false`.
+    fn initial_hessian(&mut self, x: &[f64], h: &mut [f64]) -> bool {
+        let _ = (x, h);
         false
     }
 }
@@ -434,6 +445,10 @@ pub struct SqpSolver {
     rvec: Vec<f64>,
     hr: Vec<f64>,
     diag: Vec<f64>,
+    /// A full initial Hessian ([`NlpProblem::initial_hessian`]) and the workspace of its
+    /// inverse (`n x n` each).
+    hfull: Vec<f64>,
+    hfull_work: Vec<f64>,
     tmp_e: Vec<f64>,
     tmp_i: Vec<f64>,
     best_x: Vec<f64>,
@@ -538,6 +553,8 @@ impl SqpSolver {
             rvec: vec![0.0; n],
             hr: vec![0.0; n],
             diag: vec![0.0; n],
+            hfull: vec![0.0; n * n],
+            hfull_work: vec![0.0; n * n],
             tmp_e: vec![0.0; me],
             tmp_i: vec![0.0; mi],
             best_x: vec![0.0; n],
@@ -1007,6 +1024,24 @@ impl SqpSolver {
 
     fn reset_hessian<P: NlpProblem + ?Sized>(&mut self, problem: &mut P) {
         let n = self.n;
+        self.hfull.fill(0.0);
+        if problem.initial_hessian(&self.x, &mut self.hfull) && n > 0 {
+            let scale = (0..n).map(|i| self.hfull[i * n + i]).sum::<f64>();
+            if cholesky_in_place(&mut self.hfull, n) && positive_finite(scale) {
+                inverse_from_cholesky(&self.hfull, n, &mut self.hfull_work, &mut self.hinv);
+                let max_inv = (0..n).map(|i| self.hinv[i * n + i]).fold(0.0f64, f64::max);
+                if self.hinv.iter().all(|v| v.is_finite()) && positive_finite(max_inv) {
+                    // The scale of the restart test and the curvature floor: the smallest
+                    // curvature the matrix shows along a variable (a full matrix may be far
+                    // less curved along some combination than its diagonal says).
+                    self.hess_scale = 1.0 / max_inv;
+                    self.needs_scaling = false;
+                    self.hess_fresh = true;
+                    self.hess_valid = true;
+                    return;
+                }
+            }
+        }
         self.hinv.fill(0.0);
         let ok = problem.initial_hessian_diagonal(&self.x, &mut self.diag)
             && self.diag.iter().all(|d| d.is_finite() && *d > 0.0);

@@ -2404,10 +2404,106 @@ impl MotionProblem {
                 }
             }
         }
-        // Keep it positive for variables that move nothing.
+        // Keep it positive for variables that move (almost) nothing. The solver restarts its
+        // quasi-Newton matrix whenever a diagonal entry of the inverse exceeds a thousand
+        // times the mean's inverse (`SqpOptions::hessian_floor`): on both feet the head, the
+        // neck and the free arm barely move the torques, and a floor below that threshold
+        // restarted the matrix at every iteration (a hundredth of the mean keeps it; on the
+        // upper body no variable comes near the threshold, and its floor stays 1e-6).
         let mean = diag.iter().sum::<f64>() / diag.len().max(1) as f64;
+        let floor = if self.stance.is_some() { 1e-2 } else { 1e-6 };
         for d in diag.iter_mut() {
-            *d = d.max(1e-6 * mean).max(1e-12);
+            *d = d.max(floor * mean).max(1e-12);
+        }
+        Ok(())
+    }
+}
+
+impl MotionProblem {
+    /// The full Gauss-Newton estimate of the objective's Hessian (`nx x nx` row-major, into
+    /// `h`): `sum_k w_k sum_i c_i g_ik g_ik^T` with `g_ik = d tau_ik / d x` and the weights
+    /// `c_i` of [`MotionProblem::gauss_newton_diagonal`], plus a hundredth of its mean
+    /// diagonal on the diagonal. With double support the root's variables couple strongly
+    /// with the spine's and each other (they move the legs through the closure), which a
+    /// diagonal misses.
+    pub fn gauss_newton_matrix(&mut self, x: &[f64], h: &mut [f64]) -> Result<(), SkeletonError> {
+        let (n, nc, tie) = (self.n, self.nc, self.tie);
+        let nx = self.n_variables();
+        self.set_control_points(x);
+        self.evaluate_values()?;
+        let nk = self.times.len();
+        h.fill(0.0);
+        let mut c = vec![0.0; n];
+        for (i, ci) in c.iter_mut().enumerate() {
+            *ci = match self.spec.objective {
+                MotionObjective::TorqueSquared => 2.0,
+                MotionObjective::MetabolicEnergy(p) => {
+                    let ms = (0..nk)
+                        .map(|k| self.weights[k] * self.tau[k * n + i].powi(2))
+                        .sum::<f64>()
+                        / self.spline.duration();
+                    p.heat_rate.max(0.05) / ms.sqrt().max(1.0)
+                }
+            };
+        }
+        let mut cols: Vec<(usize, Vec<f64>)> = Vec::new();
+        for k in 0..nk {
+            let r = k * n..(k + 1) * n;
+            self.partials.compute(
+                &self.model,
+                self.derivatives,
+                &self.q[r.clone()],
+                &self.qd[r.clone()],
+                &self.qdd[r.clone()],
+                &self.tau_raw[r.clone()],
+            )?;
+            if let Some(st) = &self.stance {
+                self.partials.fold(
+                    &self.model,
+                    st,
+                    &self.closures[k],
+                    [
+                        &self.q[r.clone()],
+                        &self.qd[r.clone()],
+                        &self.qdd[r.clone()],
+                    ],
+                    &self.tau_raw[r],
+                    &self.wrench[k],
+                )?;
+            }
+            let w = self.weights[k] * self.f_scale;
+            let b = self.basis[k];
+            cols.clear();
+            for j in 0..n {
+                if self.var0[j] == usize::MAX {
+                    continue;
+                }
+                for cpt in 0..4 {
+                    let cc = b.first + cpt;
+                    if !(tie..nc - tie).contains(&cc) {
+                        continue;
+                    }
+                    let (n0, n1, n2) = (b.n[0][cpt], b.n[1][cpt], b.n[2][cpt]);
+                    let p = &self.partials;
+                    let v: Vec<f64> = (0..n)
+                        .map(|i| {
+                            (p.dq[j * n + i] * n0 + p.dqd[j * n + i] * n1 + p.mass[j * n + i] * n2)
+                                * c[i].sqrt()
+                        })
+                        .collect();
+                    cols.push((self.var0[j] + cc - tie, v));
+                }
+            }
+            for (a, va) in &cols {
+                for (bb, vb) in &cols {
+                    let s: f64 = va.iter().zip(vb).map(|(x, y)| x * y).sum();
+                    h[a * nx + bb] += w * s;
+                }
+            }
+        }
+        let mean = (0..nx).map(|i| h[i * nx + i]).sum::<f64>() / nx.max(1) as f64;
+        for i in 0..nx {
+            h[i * nx + i] += (1e-2 * mean).max(1e-12);
         }
         Ok(())
     }
@@ -2416,6 +2512,16 @@ impl MotionProblem {
 impl NlpProblem for MotionProblem {
     fn initial_hessian_diagonal(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
         self.use_diagonal && self.gauss_newton_diagonal(x, diag).is_ok()
+    }
+
+    /// With double support, the full Gauss-Newton matrix
+    /// ([`MotionProblem::gauss_newton_matrix`]): from its diagonal alone the shipped lift on
+    /// both feet did not converge in 300 iterations (the root's coupling), from the full
+    /// matrix it converges in about a hundred. On the upper body the diagonal is kept: the
+    /// full matrix gave the same iterations, more QP iterations and, on the 9 kg lift, a
+    /// slightly higher optimum.
+    fn initial_hessian(&mut self, x: &[f64], h: &mut [f64]) -> bool {
+        self.stance.is_some() && self.use_diagonal && self.gauss_newton_matrix(x, h).is_ok()
     }
 
     fn dims(&self) -> (usize, usize, usize) {

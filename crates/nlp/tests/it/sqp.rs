@@ -861,6 +861,78 @@ fn initial_hessian_diagonal_is_used() {
 }
 
 #[test]
+fn a_full_initial_hessian_is_used_and_a_failed_one_falls_back_to_the_diagonal() {
+    // A coupled, badly conditioned quadratic: with its exact Hessian as the initial matrix
+    // one step reaches the minimum; a matrix that does not factorise leaves the diagonal.
+    struct Coupled {
+        full_ok: bool,
+    }
+    // Positive definite: leading minors 1e4, 199, 1.74.
+    const H: [[f64; 3]; 3] = [[1e4, 99.0, 0.0], [99.0, 1.0, 0.005], [0.0, 0.005, 1e-2]];
+    impl NlpProblem for Coupled {
+        fn dims(&self) -> (usize, usize, usize) {
+            (3, 0, 0)
+        }
+        fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
+            lb.fill(-INF);
+            ub.fill(INF);
+        }
+        fn eval(
+            &mut self,
+            x: &[f64],
+            d: bool,
+            f: &mut f64,
+            g: &mut [f64],
+            _: &mut [f64],
+            _: &mut [f64],
+            _: &mut [f64],
+            _: &mut [f64],
+        ) {
+            let e: Vec<f64> = x.iter().map(|v| v - 1.0).collect();
+            *f = 0.0;
+            for i in 0..3 {
+                let hi: f64 = (0..3).map(|j| H[i][j] * e[j]).sum();
+                *f += 0.5 * e[i] * hi;
+                if d {
+                    g[i] = hi;
+                }
+            }
+        }
+        fn initial_hessian_diagonal(&mut self, _x: &[f64], diag: &mut [f64]) -> bool {
+            diag.copy_from_slice(&[1e4, 1.0, 1e-2]);
+            true
+        }
+        fn initial_hessian(&mut self, _x: &[f64], h: &mut [f64]) -> bool {
+            for i in 0..3 {
+                for j in 0..3 {
+                    h[i * 3 + j] = if self.full_ok { H[i][j] } else { -1.0 };
+                }
+            }
+            true
+        }
+    }
+    let mut p = Coupled { full_ok: true };
+    let mut solver = SqpSolver::for_problem(&p, tight());
+    let mut x = vec![0.0; 3];
+    let r = solver.solve(&mut p, &mut x, SqpStart::Cold);
+    assert_eq!(r.status, SqpStatus::Converged);
+    assert!(r.iterations <= 1, "{r:?}");
+    assert!(x.iter().all(|v| (v - 1.0).abs() < 1e-6), "{x:?}");
+
+    let mut p = Coupled { full_ok: false };
+    let mut solver = SqpSolver::for_problem(&p, tight());
+    let mut x = vec![0.0; 3];
+    let r = solver.solve(&mut p, &mut x, SqpStart::Cold);
+    // The diagonal misses the coupling: many more steps (this quadratic's condition number
+    // is about 1e8), the objective going down.
+    assert!(
+        r.iterations > 10,
+        "the diagonal start needs more steps: {r:?}"
+    );
+    assert!(r.objective < 0.5 * 5099.555, "{r:?}");
+}
+
+#[test]
 fn progress_reports_every_iteration_and_does_not_change_the_solve() {
     let x0 = [1.0, 5.0, 5.0, 1.0];
     let mut p = hs71_problem();

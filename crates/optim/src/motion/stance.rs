@@ -41,7 +41,7 @@
 
 use glam::{DAffine3, DVec3};
 use serde::{Deserialize, Serialize};
-use skeleton::kinematics::forward_kinematics;
+use skeleton::kinematics::{chains_to, forward_kinematics, forward_kinematics_subset};
 use skeleton::model::{JointKind, NO_PARENT};
 use skeleton::{Data, Model, SkeletonError};
 
@@ -217,6 +217,8 @@ pub(crate) struct Stance {
     pub legs: [Leg; 2],
     /// Whether each DOF is a leg DOF (not a variable).
     pub dependent: Vec<bool>,
+    /// The root and leg joints in topological order (the chain's forward kinematics).
+    pub chain: Vec<usize>,
     /// `F = D W`: the feet's wrenches (force, moment about the ankle; left then right) from
     /// the ground wrench.
     pub distribution: [[f64; 6]; 12],
@@ -362,11 +364,13 @@ impl Stance {
             v3(legs[0].target.translation),
             v3(legs[1].target.translation),
         ])?;
+        let chain = chains_to(model, legs.iter().map(|l| l.dofs[5]))?;
         let stance = Stance {
             spec,
             root,
             legs,
             dependent,
+            chain,
             distribution,
             rows,
             polygon,
@@ -404,7 +408,8 @@ impl Stance {
         data: &mut Data,
         q: &mut [f64],
     ) -> Result<(), SkeletonError> {
-        solve_chain(model, data, &self.root, &self.legs, q)
+        solve_chain(model, data, &self.root, &self.legs, &self.chain, q)?;
+        forward_kinematics(model, data, q)
     }
 
     /// The closure at the posture of the last forward kinematics in `data`.
@@ -654,7 +659,8 @@ impl Stance {
                         scratch[self.legs[s].dofs[r]] += h * cl.g[s][r][j];
                     }
                 }
-                self.solve_legs(model, work, scratch)?;
+                // Only the chain's frames enter the closure and the wrench maps.
+                solve_chain(model, work, &self.root, &self.legs, &self.chain, scratch)?;
                 let mut c2 = self.closure(model, work)?;
                 c2.c = self.bias(model, work, &c2, &qd_root);
                 for s in 0..2 {
@@ -739,16 +745,18 @@ fn chain_columns(model: &Model, data: &Data, root: &[usize; 6], leg: &Leg) -> [[
 }
 
 /// Newton's method on both legs' inverse kinematics in `q` (from its leg values), to 1e-12
-/// (m and rad); leaves the forward kinematics of the solution in `data`.
+/// (m and rad); leaves the forward kinematics of `chain` (the root and leg joints) at the
+/// solution in `data`.
 fn solve_chain(
     model: &Model,
     data: &mut Data,
     root: &[usize; 6],
     legs: &[Leg; 2],
+    chain: &[usize],
     q: &mut [f64],
 ) -> Result<(), SkeletonError> {
     for _ in 0..40 {
-        forward_kinematics(model, data, q)?;
+        forward_kinematics_subset(model, data, q, chain)?;
         let mut worst = 0.0f64;
         let mut steps = [[0.0f64; 6]; 2];
         for s in 0..2 {
@@ -880,7 +888,8 @@ pub fn close_legs(model: &Model, feet: &[f64], q: &mut [f64]) -> Result<(), Moti
     }
     let mut data = Data::new(model);
     let (root, legs, _) = chain(model, &mut data, feet)?;
-    solve_chain(model, &mut data, &root, &legs, q)?;
+    let joints = chains_to(model, legs.iter().map(|l| l.dofs[5]))?;
+    solve_chain(model, &mut data, &root, &legs, &joints, q)?;
     Ok(())
 }
 
