@@ -1388,7 +1388,7 @@ impl MotionProblem {
                 match &self.stance {
                     Some(st) => {
                         st.solve_legs(&self.model, &mut self.data, row)?;
-                        self.coll_closures[k] = st.closure(&self.model, &self.data)?;
+                        self.coll_closures[k] = st.closure_legs(&self.model, &self.data)?;
                     }
                     None => forward_kinematics(&self.model, &mut self.data, row)?,
                 }

@@ -414,6 +414,27 @@ impl Stance {
 
     /// The closure at the posture of the last forward kinematics in `data`.
     pub fn closure(&self, model: &Model, data: &Data) -> Result<Closure, SkeletonError> {
+        let mut out = self.closure_legs(model, data)?;
+        let mut b = [[0.0; 6]; 6];
+        for (k, &j) in self.root.iter().enumerate() {
+            let f = &data.world_from_joint[j];
+            let a = f.matrix3.z_axis;
+            b[k] = match model.kinds[j] {
+                JointKind::Prismatic => [a.x, a.y, a.z, 0.0, 0.0, 0.0],
+                JointKind::Revolute => {
+                    let m = a.cross(f.translation);
+                    [-m.x, -m.y, -m.z, a.x, a.y, a.z]
+                }
+            };
+        }
+        out.root = Some(Lu6::new(b).ok_or_else(|| {
+            SkeletonError::InvalidModel("the pelvis rotation is at gimbal lock".into())
+        })?);
+        Ok(out)
+    }
+
+    /// The legs' part of the closure (`G`, the columns; no root map, no `c`).
+    pub fn closure_legs(&self, model: &Model, data: &Data) -> Result<Closure, SkeletonError> {
         let mut out = Closure::default();
         for s in 0..2 {
             let cols = self.columns(model, data, s);
@@ -439,21 +460,6 @@ impl Stance {
             out.cols[s] = cols;
             out.leg_lu[s] = Some(lu);
         }
-        let mut b = [[0.0; 6]; 6];
-        for (k, &j) in self.root.iter().enumerate() {
-            let f = &data.world_from_joint[j];
-            let a = f.matrix3.z_axis;
-            b[k] = match model.kinds[j] {
-                JointKind::Prismatic => [a.x, a.y, a.z, 0.0, 0.0, 0.0],
-                JointKind::Revolute => {
-                    let m = a.cross(f.translation);
-                    [-m.x, -m.y, -m.z, a.x, a.y, a.z]
-                }
-            };
-        }
-        out.root = Some(Lu6::new(b).ok_or_else(|| {
-            SkeletonError::InvalidModel("the pelvis rotation is at gimbal lock".into())
-        })?);
         Ok(out)
     }
 
@@ -479,7 +485,10 @@ impl Stance {
             for (k, col) in cl.cols[s].iter().enumerate() {
                 cdot += DVec3::new(col[3], col[4], col[5]) * qd[k];
             }
+            // The moving body's angular velocity and the velocity of its point `po`.
             let mut w = DVec3::ZERO;
+            let mut vo = DVec3::ZERO;
+            let mut po = DVec3::ZERO;
             let mut acc_w = DVec3::ZERO;
             let mut acc_v = DVec3::ZERO;
             for (k, &j) in joints.iter().enumerate() {
@@ -490,21 +499,15 @@ impl Stance {
                 match model.kinds[j] {
                     JointKind::Revolute => {
                         // Velocity of the joint's origin, fixed in the parent body.
-                        let mut odot = DVec3::ZERO;
-                        for (i, &ji) in joints[..k].iter().enumerate() {
-                            let fi = &data.world_from_joint[ji];
-                            let ai = fi.matrix3.z_axis;
-                            odot += match model.kinds[ji] {
-                                JointKind::Revolute => ai.cross(o - fi.translation),
-                                JointKind::Prismatic => ai,
-                            } * qd[i];
-                        }
+                        let odot = vo + w.cross(o - po);
                         acc_w += adot * qd[k];
                         acc_v += (adot.cross(c - o) + a.cross(cdot - odot)) * qd[k];
                         w += a * qd[k];
+                        (vo, po) = (odot, o);
                     }
                     JointKind::Prismatic => {
                         acc_v += adot * qd[k];
+                        vo += a * qd[k];
                     }
                 }
             }
