@@ -386,6 +386,11 @@ impl MotionScene {
         spec.objective = self.objective;
         if standing {
             spec.stance = Some(self.stance.unwrap_or_default());
+            // The whole body has more pairs that come close late (arm against thigh, the
+            // legs against each other): constrained from 30 cm at the start, the shipped
+            // lift on both feet converges in one round (124 iterations) instead of a second
+            // round after 20 cm (265), at a lower energy.
+            spec.collision_activation_m = 0.3;
         }
         let mut problem =
             MotionProblem::new(spec).map_err(|e| SceneError::Invalid(e.to_string()))?;

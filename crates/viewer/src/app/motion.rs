@@ -258,7 +258,8 @@ pub struct MotionPanel {
     pub time_s: f64,
     /// Whether playback runs.
     pub playing: bool,
-    /// Which third of the joints the torque plot shows (0: joints 1-7, 1: 8-14, 2: 15-21).
+    /// Which group of seven joints the torque plot shows (0: the first seven with torques,
+    /// 1: the next seven, ...; the unactuated pelvis of a motion on both feet is left out).
     pub plot_group: usize,
     /// The last error (bad file, failed solve).
     pub error: Option<String>,
@@ -866,6 +867,7 @@ impl MotionPanel {
         let clip = &motion.clip;
         let duration = clip.duration_s();
         let mut toggle = false;
+        let mut shown: Vec<usize> = Vec::new();
         ui.horizontal(|ui| {
             let label = if self.playing { "Pause" } else { "Play" };
             if ui.button(label).on_hover_text("Space").clicked() {
@@ -886,13 +888,25 @@ impl MotionPanel {
                 self.playing = false;
                 event = MotionEvent::Show;
             }
+            // The joints with torques: on both feet the ground carries the pelvis, whose six
+            // DOF have none.
+            let nv = clip.dof_names.len();
+            let plotted: Vec<usize> = (0..nv)
+                .filter(|&i| {
+                    (0..clip.times_s.len())
+                        .any(|k| clip.torques_nm.get(k * nv + i).is_some_and(|t| *t != 0.0))
+                })
+                .collect();
+            let groups = plotted.len().div_ceil(7).max(1);
+            self.plot_group = self.plot_group.min(groups - 1);
             egui::ComboBox::from_label("torques")
-                .selected_text(group_label(self.plot_group))
+                .selected_text(group_label(&plotted, self.plot_group))
                 .show_ui(ui, |ui| {
-                    for g in 0..3 {
-                        ui.selectable_value(&mut self.plot_group, g, group_label(g));
+                    for g in 0..groups {
+                        ui.selectable_value(&mut self.plot_group, g, group_label(&plotted, g));
                     }
                 });
+            shown = plotted;
             let source = motion.source.display().to_string();
             ui.add(
                 egui::Label::new(
@@ -921,7 +935,11 @@ impl MotionPanel {
             .on_hover_text(source);
         });
         let n = clip.dof_names.len();
-        let (lo, hi) = (7 * self.plot_group, (7 * self.plot_group + 7).min(n));
+        let (lo, hi) = (
+            (7 * self.plot_group).min(shown.len()),
+            (7 * self.plot_group + 7).min(shown.len()),
+        );
+        let shown = &shown[lo..hi];
         let height = ui.available_height().clamp(100.0, 240.0);
         // The legend is a column beside the plot, so it never covers the curves.
         ui.horizontal_top(|ui| {
@@ -941,7 +959,7 @@ impl MotionPanel {
                 .include_x(duration)
                 .allow_scroll(false)
                 .show(ui, |plot| {
-                    for i in lo..hi {
+                    for (slot, &i) in shown.iter().enumerate() {
                         let points: Vec<[f64; 2]> = clip
                             .times_s
                             .iter()
@@ -950,7 +968,7 @@ impl MotionPanel {
                             .collect();
                         plot.line(
                             egui_plot::Line::new(clip.dof_names[i].as_str(), points)
-                                .color(series_colour(i - lo))
+                                .color(series_colour(slot))
                                 .width(1.8),
                         );
                     }
@@ -961,13 +979,13 @@ impl MotionPanel {
                 });
             ui.vertical(|ui| {
                 ui.set_width(legend_w);
-                for i in lo..hi {
+                for (slot, &i) in shown.iter().enumerate() {
                     ui.horizontal(|ui| {
                         let (r, _) =
                             ui.allocate_exact_size(egui::vec2(18.0, 10.0), egui::Sense::hover());
                         ui.painter().line_segment(
                             [r.left_center(), r.right_center()],
-                            egui::Stroke::new(2.5, series_colour(i - lo)),
+                            egui::Stroke::new(2.5, series_colour(slot)),
                         );
                         ui.label(egui::RichText::new(&clip.dof_names[i]).small());
                     });
@@ -1033,12 +1051,11 @@ pub(super) fn series_colour(k: usize) -> egui::Color32 {
     egui::Color32::from_rgb(c[0], c[1], c[2])
 }
 
-fn group_label(g: usize) -> &'static str {
-    match g {
-        0 => "joints 1-7",
-        1 => "joints 8-14",
-        _ => "joints 15-21",
-    }
+/// "joints a-b" of group `g` of seven among the `plotted` joints (1-based).
+fn group_label(plotted: &[usize], g: usize) -> String {
+    let lo = 7 * g + 1;
+    let hi = (7 * g + 7).min(plotted.len());
+    format!("joints {lo}-{hi}")
 }
 
 #[cfg(test)]
