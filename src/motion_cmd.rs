@@ -53,6 +53,10 @@ pub struct MotionOutput {
     /// pressure inside the support polygon on a grid four times finer (m; absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cop_margin_m: Option<f64>,
+    /// On both feet: the largest distance of a foot from its place on the finer grid (m; 0
+    /// up to rounding where the legs reach the feet; absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feet_off_m: Option<f64>,
     /// Torques at `t = 0` by DOF name (N m).
     pub initial_torques_nm: BTreeMap<String, f64>,
     /// Torques at `t = T` by DOF name (N m).
@@ -195,6 +199,7 @@ pub fn solve(
         collision_pairs,
         min_clearance_m: tr.min_clearance_fine_m,
         cop_margin_m: tr.cop_margin_fine_m,
+        feet_off_m: tr.feet_off_fine_m,
         initial_torques_nm: by_name(names, tr.row(&tr.torques_nm, 0)),
         final_torques_nm: by_name(names, tr.row(&tr.torques_nm, last)),
         peak_torques_nm: by_name(names, &peaks),
@@ -401,6 +406,15 @@ pub fn run(
             "balance:         centre of pressure at least {:.1} mm inside the feet's support \
              polygon",
             1e3 * c
+        );
+    }
+    if let Some(off) = report.feet_off_m
+        && off > 1e-6
+    {
+        outln!(
+            "feet:            the legs do not reach the feet between grid points (up to {:.1} \
+             mm off)",
+            1e3 * off
         );
     }
     outln!("solve time:      {:.3} s", report.solve_secs);

@@ -617,6 +617,11 @@ pub struct MotionProblem {
     stance_w: Vec<f64>,
     /// Postures on the collision grid (`n_collision_grid x nv`), and their closures.
     coll_q: Vec<f64>,
+    /// With double support, the grid's and the collision grid's postures of the last
+    /// evaluation that succeeded: each evaluation starts the legs' inverse kinematics from
+    /// them, so that a failed trial point (legs out of reach) cannot lead the next one astray.
+    legs_start: Vec<f64>,
+    coll_legs_start: Vec<f64>,
     coll_closures: Vec<Closure>,
     /// Supply [`MotionProblem::gauss_newton_diagonal`] as the initial Hessian. Default true.
     pub use_diagonal: bool,
@@ -888,6 +893,8 @@ impl MotionProblem {
             row.copy_from_slice(&spec.q_initial);
         }
         let mut p = MotionProblem {
+            legs_start: q_grid.clone(),
+            coll_legs_start: coll_q.clone(),
             stance,
             var0,
             n_spline,
@@ -1293,6 +1300,16 @@ impl MotionProblem {
         x
     }
 
+    /// Whether the motion of variables `x` can be evaluated (with double support: the legs
+    /// reach the feet at every grid time).
+    pub fn evaluates(&mut self, x: &[f64]) -> bool {
+        if x.len() != self.n_variables() || !x.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        self.set_control_points(x);
+        self.evaluate_values().is_ok()
+    }
+
     /// The full control points (joint-major, `nv x control_points`) for variables `x`.
     pub fn control_points(&mut self, x: &[f64]) -> &[f64] {
         self.set_control_points(x);
@@ -1325,6 +1342,10 @@ impl MotionProblem {
     /// the postures and sphere centres on the collision grid.
     fn evaluate_values(&mut self) -> Result<(), SkeletonError> {
         let (n, nc) = (self.n, self.nc);
+        if self.stance.is_some() {
+            self.q.copy_from_slice(&self.legs_start);
+            self.coll_q.copy_from_slice(&self.coll_legs_start);
+        }
         let MotionProblem {
             ref model,
             ref mut data,
@@ -1398,6 +1419,10 @@ impl MotionProblem {
             }
         }
         self.last_energy = self.energy_of_grid();
+        if self.stance.is_some() {
+            self.legs_start.copy_from_slice(&self.q);
+            self.coll_legs_start.copy_from_slice(&self.coll_q);
+        }
         Ok(())
     }
 
@@ -1743,6 +1768,7 @@ impl MotionProblem {
             }
         }
         let mut cop_margin_fine = cop_margin;
+        let mut feet_off = 0.0f64;
         // Between the grid points.
         let mut max_ratio_fine = max_ratio.clone();
         let fine = 4 * (nk - 1);
@@ -1764,7 +1790,14 @@ impl MotionProblem {
             }
             match &self.stance {
                 Some(st) => {
-                    st.solve_legs(&self.model, &mut self.data, &mut qf)?;
+                    // Between the grid points the pelvis may ask the legs for more than they
+                    // reach: report how far the feet come off then, and skip the torques.
+                    let closed = st.solve_legs(&self.model, &mut self.data, &mut qf).is_ok();
+                    forward_kinematics(&self.model, &mut self.data, &qf)?;
+                    feet_off = feet_off.max(st.feet_error(&self.data));
+                    if !closed {
+                        continue;
+                    }
                     let cl = st.leg_rates(&self.model, &self.data, &mut qdf, &mut qddf)?;
                     rnea(&self.model, &mut self.data, &qf, &qdf, &qddf, &[], &mut tf)?;
                     let w = st.apply_contact(&cl, &mut tf);
@@ -1827,6 +1860,7 @@ impl MotionProblem {
             },
             cop_margin_m: self.stance.is_some().then_some(cop_margin),
             cop_margin_fine_m: self.stance.is_some().then_some(cop_margin_fine),
+            feet_off_fine_m: self.stance.is_some().then_some(feet_off),
         })
     }
 }
@@ -2617,9 +2651,15 @@ pub struct Trajectory {
     /// support polygon on the grid (m; negative: outside).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cop_margin_m: Option<f64>,
-    /// The same on a grid four times finer.
+    /// The same on a grid four times finer (over the times where the legs reach the feet).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cop_margin_fine_m: Option<f64>,
+    /// With double support, the largest distance of a foot from where it is pinned on the
+    /// grid four times finer (m): rounding (about 1e-12) where the legs close, more where
+    /// the pelvis between two grid points asks the legs for more than they reach (the torques
+    /// and balance there are then not checked).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feet_off_fine_m: Option<f64>,
 }
 
 impl Trajectory {
@@ -2876,6 +2916,12 @@ impl MotionPlanner {
         if self.solved {
             self.problem
                 .shift_to_end_postures(&mut self.x, &old_initial, &old_final);
+            // On both feet the shifted motion may ask the legs for more than they reach:
+            // start cold then.
+            if !self.problem.evaluates(&self.x) {
+                self.x = self.problem.initial_guess();
+                self.solved = false;
+            }
         } else {
             self.x = self.problem.initial_guess();
         }

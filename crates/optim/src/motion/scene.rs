@@ -24,8 +24,9 @@
 //!   standing on both feet: the double support of [`super::stance`] (feet pinned where the
 //!   standing reference posture puts them, the legs following the pelvis, the ground's
 //!   reaction balanced over the feet). Its end postures are given by angles (`posture`;
-//!   the legs' angles are the starting point of their inverse kinematics onto the feet); hand
-//!   targets of its end postures are not supported.
+//!   the legs' angles are the starting point of their inverse kinematics onto the feet) and
+//!   optionally a `hand` target, reached by posture prediction of the whole body with both
+//!   feet held in place.
 //! - `stance` (`full_body` only): the options of the double support
 //!   ([`super::StanceSpec`]: `min_knee_flexion_rad`, `cop_margin_m`, `balance_sharpness`,
 //!   `leg_range_sharpness`).
@@ -64,7 +65,7 @@ use super::{MotionError, MotionPlanner, MotionProgress, MotionSolution, ViaPoint
 use super::{StanceSpec, stance::close_legs};
 use super::{default_sqp_options, population_torque_limits, reduced_collision_set};
 use crate::ik::solve_posture;
-use crate::posture::{PostureConstraint, PostureProblem};
+use crate::posture::{PointRef, PostureConstraint, PostureProblem};
 use crate::scene::{BodySpec, PointSpec, SceneError};
 use crate::sqp::{SolveReport, SqpOptions, SqpStatus};
 use skeleton::body::build_body;
@@ -249,6 +250,101 @@ fn end_posture(
     Ok((sol.q, Some(sol.report)))
 }
 
+/// An end posture of a `full_body` scene on `model`: its angles with the legs closed onto the
+/// feet of the standing reference posture, and with a `hand` target the posture prediction
+/// of the whole body from there that puts the point on it with both feet held where they are
+/// (each heel pinned, the heel-to-ball axis along its direction, the lateral ball point on the
+/// floor: six equalities per foot), the legs then closed exactly. Deterministic, as
+/// [`end_posture`].
+fn standing_end_posture(
+    model: &Model,
+    spec: &EndpointSpec,
+    what: &str,
+) -> Result<(Vec<f64>, Option<SolveReport>), SceneError> {
+    let no_hand = EndpointSpec {
+        posture: spec.posture.clone(),
+        hand: None,
+    };
+    let (mut q, _) = end_posture(model, &no_hand, what)?;
+    let feet = model.zero_posture();
+    let closed = |q: &mut Vec<f64>| {
+        close_legs(model, &feet, q)
+            .map_err(|e| SceneError::Invalid(format!("the {what} posture: {e}")))
+    };
+    closed(&mut q)?;
+    let Some(hand) = &spec.hand else {
+        return Ok((q, None));
+    };
+    if !hand.target.is_finite() {
+        return invalid(format!("{what} hand target is not finite"));
+    }
+    let point = hand.at.resolve(model)?;
+    let mut data = skeleton::Data::new(model);
+    skeleton::kinematics::forward_kinematics(model, &mut data, &feet)?;
+    let mut problem = PostureProblem::new(Arc::new(model.clone()));
+    for side in ["l", "r"] {
+        let at = |name: &str| -> Result<(PointRef, DVec3), SceneError> {
+            let p = PointRef::named(model, &format!("{side}_{name}"))?;
+            let w = data.world_from_joint[p.joint].transform_point3(p.point_in_joint);
+            Ok((p, w))
+        };
+        let (heel, heel_w) = at("heel")?;
+        let (ball, ball_w) = at("ball_medial")?;
+        let (lateral, lateral_w) = at("ball_lateral")?;
+        let foot = heel.joint;
+        if ball.joint != foot || lateral.joint != foot {
+            return invalid("the sole's points are not on one foot");
+        }
+        let axis = (ball.point_in_joint - heel.point_in_joint).normalize();
+        problem
+            .constraints
+            .push(PostureConstraint::pin(heel, heel_w));
+        problem.constraints.push(PostureConstraint::Axis {
+            joint: foot,
+            axis_in_joint: axis,
+            direction: (ball_w - heel_w).normalize(),
+        });
+        problem.constraints.push(PostureConstraint::Plane {
+            point: lateral,
+            normal: DVec3::Z,
+            offset: lateral_w.z,
+            side: crate::posture::PlaneSide::On,
+        });
+    }
+    problem.constraints.push(PostureConstraint::Target {
+        point,
+        target: hand.target,
+        priority: crate::posture::Priority::Soft,
+    });
+    let (sol, _) = solve_posture(problem, &q, SqpOptions::default());
+    let residual = sol.residuals.iter().map(|r| r.residual).fold(0.0, f64::max);
+    if sol.report.status != SqpStatus::Converged && residual > 1e-3 {
+        return invalid(format!(
+            "{what} hand target {} cannot be reached standing on both feet (posture \
+             prediction {:?}, residual {residual:.3} m)",
+            hand.target, sol.report.status
+        ));
+    }
+    let mut q = sol.q;
+    closed(&mut q)?;
+    Ok((q, Some(sol.report)))
+}
+
+/// An end posture of `scene`'s model: [`standing_end_posture`] for `full_body`,
+/// [`end_posture`] otherwise.
+fn scene_end_posture(
+    scene: &MotionScene,
+    model: &Model,
+    spec: &EndpointSpec,
+    what: &str,
+) -> Result<(Vec<f64>, Option<SolveReport>), SceneError> {
+    if scene.model == "full_body" {
+        standing_end_posture(model, spec, what)
+    } else {
+        end_posture(model, spec, what)
+    }
+}
+
 fn invalid<T>(msg: impl Into<String>) -> Result<T, SceneError> {
     Err(SceneError::Invalid(msg.into()))
 }
@@ -307,20 +403,7 @@ impl MotionScene {
         }
         let mut reports = Vec::new();
         let mut end = |spec: &EndpointSpec, what: &str| -> Result<Vec<f64>, SceneError> {
-            if standing {
-                if spec.hand.is_some() {
-                    return invalid(format!(
-                        "the {what} posture of a full_body motion has a hand target: not \
-                         supported (give its angles)"
-                    ));
-                }
-                let (mut q, _) = end_posture(&model, spec, what)?;
-                // The legs onto the feet of the standing reference posture.
-                close_legs(&model, &model.zero_posture(), &mut q)
-                    .map_err(|e| SceneError::Invalid(format!("the {what} posture: {e}")))?;
-                return Ok(q);
-            }
-            let (q, report) = end_posture(&model, spec, what)?;
+            let (q, report) = scene_end_posture(self, &model, spec, what)?;
             if let Some(r) = report {
                 reports.push((what.to_string(), r));
             }
@@ -543,7 +626,7 @@ impl MotionSession {
                     at: hand.at.clone(),
                     target,
                 });
-                let (q, report) = end_posture(&self.model, &edited, what)?;
+                let (q, report) = scene_end_posture(&self.scene, &self.model, &edited, what)?;
                 let p = self.planner.problem().spec();
                 let (qi, qf) = match end {
                     MotionEnd::Initial => (q, p.q_final.clone()),

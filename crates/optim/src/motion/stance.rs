@@ -597,6 +597,15 @@ impl Stance {
         w
     }
 
+    /// The largest distance of a foot's frame (the ankle) from its pin at the last forward
+    /// kinematics in `data` (m).
+    pub fn feet_error(&self, data: &Data) -> f64 {
+        self.legs
+            .iter()
+            .map(|l| (data.world_from_joint[l.dofs[5]].translation - l.target.translation).length())
+            .fold(0.0, f64::max)
+    }
+
     /// The centre of pressure on the floor of wrench `w` (x, y), and `f_z`.
     pub fn centre_of_pressure(&self, w: &[f64; 6]) -> ([f64; 2], f64) {
         let (fx, fy, fz, nx, ny) = (w[0], w[1], w[2], w[3], w[4]);

@@ -6,10 +6,11 @@
 //! of mass less gravity, the root carries no torque, the centre of pressure stays inside the
 //! support polygon.
 
+use std::ops::ControlFlow;
 use std::sync::OnceLock;
 
 use glam::DVec3;
-use optim::motion::scene::MotionScene;
+use optim::motion::scene::{MotionEdit, MotionEnd, MotionScene, MotionSession};
 use optim::motion::{MotionProblem, MotionSolution, solve_motion};
 use optim::sqp::NlpProblem;
 use skeleton::Data;
@@ -198,17 +199,86 @@ fn the_ground_carries_the_body_as_newton_says_and_the_root_no_torque() {
 }
 
 #[test]
+fn a_full_body_end_hand_target_is_reached_standing_on_the_same_feet() {
+    let mut s = small_scene();
+    let target = DVec3::new(0.4, -0.2, 1.05);
+    s.final_.hand =
+        Some(serde_json::from_str(r#"{"point": "r_palm", "target": [0.4, -0.2, 1.05]}"#).unwrap());
+    let c = s.compile().expect("the target is within reach");
+    let p = &c.problem;
+    let model = p.spec().model.clone();
+    let mut data = Data::new(&model);
+    let mut frames_of = |q: &[f64]| {
+        forward_kinematics(&model, &mut data, q).unwrap();
+        let palm = model.points.iter().find(|b| b.name == "r_palm").unwrap();
+        let at = data.world_from_joint[palm.joint].transform_point3(palm.point_in_joint);
+        let feet: Vec<_> = ["l_ankle_inversion", "r_ankle_inversion"]
+            .iter()
+            .map(|n| data.world_from_joint[model.dof_index(n).unwrap()])
+            .collect();
+        (at, feet)
+    };
+    let (palm, feet_final) = frames_of(&p.spec().q_final);
+    assert!((palm - target).length() < 1e-3, "the palm ends at {palm}");
+    let (_, feet_zero) = frames_of(&model.zero_posture());
+    for (a, b) in feet_final.iter().zip(&feet_zero) {
+        assert!((a.translation - b.translation).length() < 1e-9);
+        assert!(a.matrix3.abs_diff_eq(b.matrix3, 1e-9));
+    }
+    assert!(
+        c.endpoint_reports.iter().any(|(w, _)| w == "final"),
+        "the final posture was predicted"
+    );
+}
+
+#[test]
+fn a_full_body_motion_re_plans_after_its_end_target_moves_on_the_same_feet() {
+    let mut s = small_scene();
+    s.max_iterations = None;
+    s.final_.hand =
+        Some(serde_json::from_str(r#"{"point": "r_palm", "target": [0.4, -0.2, 1.05]}"#).unwrap());
+    let mut session = MotionSession::new(s).expect("the scene compiles");
+    let first = session.solve(&mut |_| ControlFlow::Continue(())).unwrap();
+    let target = DVec3::new(0.4, -0.2, 1.10);
+    session
+        .apply(MotionEdit::EndTarget {
+            end: MotionEnd::Final,
+            target,
+        })
+        .expect("the moved target is within reach");
+    let second = session.solve(&mut |_| ControlFlow::Continue(())).unwrap();
+    assert!(second.report.max_violation < 1e-6, "{:?}", second.report);
+    let model = session.planner().problem().spec().model.clone();
+    let mut data = Data::new(&model);
+    let q_end = second
+        .trajectory
+        .row(&second.trajectory.q, second.trajectory.times_s.len() - 1);
+    forward_kinematics(&model, &mut data, q_end).unwrap();
+    let palm = model.points.iter().find(|b| b.name == "r_palm").unwrap();
+    let at = data.world_from_joint[palm.joint].transform_point3(palm.point_in_joint);
+    assert!((at - target).length() < 1e-3, "the palm ends at {at}");
+    assert_eq!(session.scene().final_.hand.as_ref().unwrap().target, target);
+    // Balance is imposed on the grid (here 0.1 s apart).
+    assert!(second.trajectory.cop_margin_m.unwrap() > 0.0);
+    assert!(
+        second.trajectory.feet_off_fine_m.unwrap() < 1e-9,
+        "the legs close everywhere"
+    );
+    assert_ne!(first.x, second.x);
+}
+
+#[test]
 fn full_body_scenes_refuse_what_they_cannot_stand() {
     let mut s = small_scene();
     s.initial.posture.insert("pelvis_tx".into(), -0.3);
-    let e = s.compile().unwrap_err().to_string();
+    let e = s.compile().err().expect("an error").to_string();
     assert!(e.contains("balance") || e.contains("range"), "{e}");
 
     let mut s = small_scene();
     s.final_.hand =
-        Some(serde_json::from_str(r#"{"point": "r_palm", "target": [0.4, -0.2, 1.0]}"#).unwrap());
-    let e = s.compile().unwrap_err().to_string();
-    assert!(e.contains("hand target"), "{e}");
+        Some(serde_json::from_str(r#"{"point": "r_palm", "target": [0.4, -0.2, 3.0]}"#).unwrap());
+    let e = s.compile().err().expect("out of reach").to_string();
+    assert!(e.contains("cannot be reached"), "{e}");
 
     let mut s = small_scene();
     s.initial.posture.insert("pelvis_tz".into(), 0.2);
