@@ -271,13 +271,19 @@ fn a_full_body_motion_re_plans_after_its_end_target_moves_on_the_same_feet() {
 fn full_body_scenes_refuse_what_they_cannot_stand() {
     let mut s = small_scene();
     s.initial.posture.insert("pelvis_tx".into(), -0.3);
-    let e = s.compile().err().expect("an error").to_string();
+    let Err(e) = s.compile() else {
+        panic!("compiled")
+    };
+    let e = e.to_string();
     assert!(e.contains("balance") || e.contains("range"), "{e}");
 
     let mut s = small_scene();
     s.final_.hand =
         Some(serde_json::from_str(r#"{"point": "r_palm", "target": [0.4, -0.2, 3.0]}"#).unwrap());
-    let e = s.compile().err().expect("out of reach").to_string();
+    let Err(e) = s.compile() else {
+        panic!("an unreachable target compiled")
+    };
+    let e = e.to_string();
     assert!(e.contains("cannot be reached"), "{e}");
 
     let mut s = small_scene();
