@@ -11,7 +11,7 @@
 //! - **Velocities and accelerations of the legs** follow from the pin `J_root qd_root +
 //!   J_leg qd_leg = 0` and its time derivative: `qd_leg = G qd_root` and `qdd_leg = G
 //!   qdd_root + c`, with `G = -J_leg^-1 J_root` and `c = -J_leg^-1 (J' qd)` (`J' qd` from the
-//!   recursion of the chain's axes, [`bias`]); `J` is the foot frame's twist: angular
+//!   recursion of the chain's axes); `J` is the foot frame's twist: angular
 //!   velocity and the linear velocity of the frame's origin (the ankle), world axes.
 //! - **Ground reaction.** RNEA of the whole tree gives the generalised forces of the six
 //!   root DOF; no actuator supplies them: the ground does. They give the total wrench `W`
@@ -891,7 +891,7 @@ fn chain(model: &Model, data: &mut Data, q: &[f64]) -> Result<Chains, MotionErro
 }
 
 /// Puts the legs of posture `q` of `model` (in place, from its leg angles) on the feet where
-/// posture `feet` stands them: each leg's inverse kinematics ([`Stance`]'s).
+/// posture `feet` stands them: each leg's inverse kinematics, as the double support solves it.
 ///
 /// Errors: a model without the pelvis and leg chains, a pelvis pose the legs cannot reach.
 pub fn close_legs(model: &Model, feet: &[f64], q: &mut [f64]) -> Result<(), MotionError> {
