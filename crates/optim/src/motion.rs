@@ -2372,72 +2372,7 @@ impl MotionProblem {
         x: &[f64],
         diag: &mut [f64],
     ) -> Result<(), SkeletonError> {
-        let (n, nc, tie) = (self.n, self.nc, self.tie);
-        self.set_control_points(x);
-        self.evaluate_values()?;
-        let nk = self.times.len();
-        diag.fill(0.0);
-        let mut c = vec![0.0; n];
-        for (i, ci) in c.iter_mut().enumerate() {
-            *ci = match self.spec.objective {
-                MotionObjective::TorqueSquared => 2.0,
-                MotionObjective::MetabolicEnergy(p) => {
-                    let ms = (0..nk)
-                        .map(|k| self.weights[k] * self.tau[k * n + i].powi(2))
-                        .sum::<f64>()
-                        / self.spline.duration();
-                    p.heat_rate.max(0.05) / ms.sqrt().max(1.0)
-                }
-            };
-        }
-        for k in 0..nk {
-            let r = k * n..(k + 1) * n;
-            self.partials.compute(
-                &self.model,
-                self.derivatives,
-                &self.q[r.clone()],
-                &self.qd[r.clone()],
-                &self.qdd[r.clone()],
-                &self.tau_raw[r.clone()],
-            )?;
-            if let Some(st) = &self.stance {
-                self.partials.fold(
-                    &self.model,
-                    st,
-                    &self.closures[k],
-                    [
-                        &self.q[r.clone()],
-                        &self.qd[r.clone()],
-                        &self.qdd[r.clone()],
-                    ],
-                    &self.tau_raw[r],
-                    &self.wrench[k],
-                )?;
-            }
-            let w = self.weights[k] * self.f_scale;
-            let b = self.basis[k];
-            for j in 0..n {
-                if self.var0[j] == usize::MAX {
-                    continue;
-                }
-                for cpt in 0..4 {
-                    let cc = b.first + cpt;
-                    if !(tie..nc - tie).contains(&cc) {
-                        continue;
-                    }
-                    let xi = self.var0[j] + cc - tie;
-                    let (n0, n1, n2) = (b.n[0][cpt], b.n[1][cpt], b.n[2][cpt]);
-                    let mut s = 0.0;
-                    for i in 0..n {
-                        let d = self.partials.dq[j * n + i] * n0
-                            + self.partials.dqd[j * n + i] * n1
-                            + self.partials.mass[j * n + i] * n2;
-                        s += c[i] * d * d;
-                    }
-                    diag[xi] += w * s;
-                }
-            }
-        }
+        self.gauss_newton(x, GaussNewton::Diagonal(&mut *diag))?;
         // Keep it positive for variables that move (almost) nothing. The solver restarts its
         // quasi-Newton matrix whenever a diagonal entry of the inverse exceeds a thousand
         // times the mean's inverse (`SqpOptions::hessian_floor`): on both feet the head, the
@@ -2461,12 +2396,33 @@ impl MotionProblem {
     /// with the spine's and each other (they move the legs through the closure), which a
     /// diagonal misses.
     pub fn gauss_newton_matrix(&mut self, x: &[f64], h: &mut [f64]) -> Result<(), SkeletonError> {
+        let nx = self.n_variables();
+        self.gauss_newton(x, GaussNewton::Full(&mut *h))?;
+        let mean = (0..nx).map(|i| h[i * nx + i]).sum::<f64>() / nx.max(1) as f64;
+        for i in 0..nx {
+            h[i * nx + i] += (1e-2 * mean).max(1e-12);
+        }
+        Ok(())
+    }
+}
+
+/// Where [`MotionProblem::gauss_newton`] writes: the diagonal (length `nx`) or the full
+/// matrix (`nx x nx` row-major).
+enum GaussNewton<'a> {
+    Diagonal(&'a mut [f64]),
+    Full(&'a mut [f64]),
+}
+
+impl MotionProblem {
+    /// `sum_k w_k sum_i c_i g_ik g_ik^T` (`g_ik = d tau_ik / d x`; the weights `c_i` of
+    /// [`MotionProblem::gauss_newton_diagonal`]) at `x`, its diagonal or all of it, into a
+    /// zeroed `out`.
+    fn gauss_newton(&mut self, x: &[f64], out: GaussNewton<'_>) -> Result<(), SkeletonError> {
         let (n, nc, tie) = (self.n, self.nc, self.tie);
         let nx = self.n_variables();
         self.set_control_points(x);
         self.evaluate_values()?;
         let nk = self.times.len();
-        h.fill(0.0);
         let mut c = vec![0.0; n];
         for (i, ci) in c.iter_mut().enumerate() {
             *ci = match self.spec.objective {
@@ -2480,6 +2436,17 @@ impl MotionProblem {
                 }
             };
         }
+        let (mut diag, mut full) = match out {
+            GaussNewton::Diagonal(d) => (Some(d), None),
+            GaussNewton::Full(h) => (None, Some(h)),
+        };
+        if let Some(d) = diag.as_deref_mut() {
+            d.fill(0.0);
+        }
+        if let Some(h) = full.as_deref_mut() {
+            h.fill(0.0);
+        }
+        // The columns `d tau / d x_xi` of the variables a grid point weighs.
         let mut cols: Vec<(usize, Vec<f64>)> = Vec::new();
         for k in 0..nk {
             let r = k * n..(k + 1) * n;
@@ -2521,23 +2488,32 @@ impl MotionProblem {
                     let p = &self.partials;
                     let v: Vec<f64> = (0..n)
                         .map(|i| {
-                            (p.dq[j * n + i] * n0 + p.dqd[j * n + i] * n1 + p.mass[j * n + i] * n2)
-                                * c[i].sqrt()
+                            p.dq[j * n + i] * n0 + p.dqd[j * n + i] * n1 + p.mass[j * n + i] * n2
                         })
                         .collect();
                     cols.push((self.var0[j] + cc - tie, v));
                 }
             }
-            for (a, va) in &cols {
-                for (bb, vb) in &cols {
-                    let s: f64 = va.iter().zip(vb).map(|(x, y)| x * y).sum();
-                    h[a * nx + bb] += w * s;
+            if let Some(d) = diag.as_deref_mut() {
+                for (xi, v) in &cols {
+                    let mut s = 0.0;
+                    for i in 0..n {
+                        s += c[i] * v[i] * v[i];
+                    }
+                    d[*xi] += w * s;
                 }
             }
-        }
-        let mean = (0..nx).map(|i| h[i * nx + i]).sum::<f64>() / nx.max(1) as f64;
-        for i in 0..nx {
-            h[i * nx + i] += (1e-2 * mean).max(1e-12);
+            if let Some(h) = full.as_deref_mut() {
+                for (a, va) in &cols {
+                    for (bb, vb) in &cols {
+                        let mut s = 0.0;
+                        for i in 0..n {
+                            s += c[i] * va[i] * vb[i];
+                        }
+                        h[a * nx + bb] += w * s;
+                    }
+                }
+            }
         }
         Ok(())
     }

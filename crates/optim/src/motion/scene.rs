@@ -231,23 +231,37 @@ fn end_posture(
     if !hand.target.is_finite() {
         return invalid(format!("{what} hand target is not finite"));
     }
-    let point = hand.at.resolve(model)?;
-    let mut problem = PostureProblem::new(Arc::new(model.clone()));
+    let problem = PostureProblem::new(Arc::new(model.clone()));
+    let (q, report) = reach(model, problem, hand, &q, what, "")?;
+    Ok((q, Some(report)))
+}
+
+/// Posture prediction from `q` that puts `hand`'s point on its target with `problem`'s
+/// constraints besides; an error when the target is missed by more than 1 mm (`how` says
+/// under what conditions, for the message).
+fn reach(
+    model: &Model,
+    mut problem: PostureProblem,
+    hand: &HandTarget,
+    q: &[f64],
+    what: &str,
+    how: &str,
+) -> Result<(Vec<f64>, SolveReport), SceneError> {
     problem.constraints.push(PostureConstraint::Target {
-        point,
+        point: hand.at.resolve(model)?,
         target: hand.target,
         priority: crate::posture::Priority::Soft,
     });
-    let (sol, _) = solve_posture(problem, &q, SqpOptions::default());
+    let (sol, _) = solve_posture(problem, q, SqpOptions::default());
     let residual = sol.residuals.iter().map(|r| r.residual).fold(0.0, f64::max);
     if sol.report.status != SqpStatus::Converged && residual > 1e-3 {
         return invalid(format!(
-            "{what} hand target {} cannot be reached (posture prediction {:?}, \
+            "{what} hand target {} cannot be reached{how} (posture prediction {:?}, \
              residual {residual:.3} m)",
             hand.target, sol.report.status
         ));
     }
-    Ok((sol.q, Some(sol.report)))
+    Ok((sol.q, sol.report))
 }
 
 /// An end posture of a `full_body` scene on `model`: its angles with the legs closed onto the
@@ -278,7 +292,6 @@ fn standing_end_posture(
     if !hand.target.is_finite() {
         return invalid(format!("{what} hand target is not finite"));
     }
-    let point = hand.at.resolve(model)?;
     let mut data = skeleton::Data::new(model);
     skeleton::kinematics::forward_kinematics(model, &mut data, &feet)?;
     let mut problem = PostureProblem::new(Arc::new(model.clone()));
@@ -311,23 +324,9 @@ fn standing_end_posture(
             side: crate::posture::PlaneSide::On,
         });
     }
-    problem.constraints.push(PostureConstraint::Target {
-        point,
-        target: hand.target,
-        priority: crate::posture::Priority::Soft,
-    });
-    let (sol, _) = solve_posture(problem, &q, SqpOptions::default());
-    let residual = sol.residuals.iter().map(|r| r.residual).fold(0.0, f64::max);
-    if sol.report.status != SqpStatus::Converged && residual > 1e-3 {
-        return invalid(format!(
-            "{what} hand target {} cannot be reached standing on both feet (posture \
-             prediction {:?}, residual {residual:.3} m)",
-            hand.target, sol.report.status
-        ));
-    }
-    let mut q = sol.q;
+    let (mut q, report) = reach(model, problem, hand, &q, what, " standing on both feet")?;
     closed(&mut q)?;
-    Ok((q, Some(sol.report)))
+    Ok((q, Some(report)))
 }
 
 /// An end posture of `scene`'s model: [`standing_end_posture`] for `full_body`,
