@@ -560,25 +560,12 @@ impl Stance {
 
     /// The feet's wrenches `D W` through the leg Jacobians: the leg DOF's share (leg order).
     pub fn contact_torques(&self, cl: &Closure, w: &[f64; 6]) -> [f64; 12] {
-        let mut f = [0.0; 12];
-        for (r, row) in self.distribution.iter().enumerate() {
-            f[r] = (0..6).map(|k| row[k] * w[k]).sum();
-        }
-        let mut out = [0.0; 12];
-        for s in 0..2 {
-            let fs = &f[6 * s..6 * s + 6];
-            for r in 0..6 {
-                let col = cl.cols[s][6 + r];
-                // Column = (angular, linear); wrench = (force, moment).
-                out[6 * s + r] = col[0] * fs[3]
-                    + col[1] * fs[4]
-                    + col[2] * fs[5]
-                    + col[3] * fs[0]
-                    + col[4] * fs[1]
-                    + col[5] * fs[2];
-            }
-        }
-        out
+        leg_torques(cl, &self.split(w))
+    }
+
+    /// The feet's wrenches `F = D W` (force, moment about the ankle; left then right).
+    fn split(&self, w: &[f64; 6]) -> [f64; 12] {
+        std::array::from_fn(|r| (0..6).map(|k| self.distribution[r][k] * w[k]).sum())
     }
 
     /// Turns RNEA's torques into the joint torques of the double support (the feet's
@@ -647,8 +634,7 @@ impl Stance {
         let mut out = ClosureDerivatives::default();
         let qd_root: [f64; 6] = std::array::from_fn(|j| qd[self.root[j]]);
         let qdd_root: [f64; 6] = std::array::from_fn(|j| qdd[self.root[j]]);
-        let f: [f64; 12] =
-            std::array::from_fn(|r| (0..6).map(|k| self.distribution[r][k] * w[k]).sum());
+        let f = self.split(w);
         // hc = d(J^T D W)/dW.
         for k in 0..6 {
             let mut e = [0.0; 6];
@@ -658,7 +644,6 @@ impl Stance {
                 out.hc[l][k] = ct[l];
             }
         }
-        let _ = data;
         for j in 0..6 {
             let mut plus = ([0.0; 12], [0.0; 12], [0.0; 6], [0.0; 12]);
             let mut minus = plus;
@@ -689,18 +674,7 @@ impl Stance {
                 }
                 slot.2 = self.wrench(&c2, tau);
                 // J^T F at fixed F.
-                for s in 0..2 {
-                    let fs = &f[6 * s..6 * s + 6];
-                    for r in 0..6 {
-                        let col = c2.cols[s][6 + r];
-                        slot.3[6 * s + r] = col[0] * fs[3]
-                            + col[1] * fs[4]
-                            + col[2] * fs[5]
-                            + col[3] * fs[0]
-                            + col[4] * fs[1]
-                            + col[5] * fs[2];
-                    }
-                }
+                slot.3 = leg_torques(&c2, &f);
             }
             let inv = 1.0 / (2.0 * FD_STEP);
             for l in 0..12 {
@@ -713,13 +687,12 @@ impl Stance {
             }
         }
         // c is quadratic in the root velocities: a unit central difference is exact.
-        let gdata = data;
         for j in 0..6 {
             let mut a = qd_root;
             a[j] += 1.0;
-            let cp = self.bias(model, gdata, cl, &a);
+            let cp = self.bias(model, data, cl, &a);
             a[j] -= 2.0;
-            let cm = self.bias(model, gdata, cl, &a);
+            let cm = self.bias(model, data, cl, &a);
             for s in 0..2 {
                 for r in 0..6 {
                     out.k3[6 * s + r][j] = 0.5 * (cp[s][r] - cm[s][r]);
@@ -735,6 +708,26 @@ impl Stance {
             lu.solve(b);
         }
     }
+}
+
+/// The generalised forces of the feet's wrenches `f` (force, moment about the ankle; left then
+/// right) on the leg DOF (leg order), through the leg Jacobians' columns of `cl`.
+fn leg_torques(cl: &Closure, f: &[f64; 12]) -> [f64; 12] {
+    let mut out = [0.0; 12];
+    for s in 0..2 {
+        let fs = &f[6 * s..6 * s + 6];
+        for r in 0..6 {
+            let col = cl.cols[s][6 + r];
+            // Column = (angular, linear); wrench = (force, moment).
+            out[6 * s + r] = col[0] * fs[3]
+                + col[1] * fs[4]
+                + col[2] * fs[5]
+                + col[3] * fs[0]
+                + col[4] * fs[1]
+                + col[5] * fs[2];
+        }
+    }
+    out
 }
 
 /// The twist columns of `leg`'s chain (root then leg DOF) at the last forward kinematics:
