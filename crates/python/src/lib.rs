@@ -771,6 +771,16 @@ fn motion_dict<'py>(
         let a = v.to_pyarray(py).reshape([frames, n]).map_err(err)?;
         d.set_item(key, a)?;
     }
+    // On both feet (`full_body`): the ground's reaction and its centre of pressure.
+    if let Some(margin) = tr.cop_margin_fine_m {
+        let w: Vec<f64> = tr.ground_wrench.iter().flatten().copied().collect();
+        let cop: Vec<f64> = tr.cop_m.iter().flatten().copied().collect();
+        let w = w.to_pyarray(py).reshape([frames, 6]).map_err(err)?;
+        let cop = cop.to_pyarray(py).reshape([frames, 2]).map_err(err)?;
+        d.set_item("ground_wrench", w)?;
+        d.set_item("cop_m", cop)?;
+        d.set_item("cop_margin_m", margin)?;
+    }
     Ok(d)
 }
 

@@ -169,6 +169,29 @@ def test_motion_equals_the_command_line(cli):
         mannequin.motion('{"duration_s": -1}')
 
 
+def test_a_full_body_motion_stands_on_the_ground_as_the_command_line(cli, tmp_path):
+    scene = json.loads((ROOT / "assets/scenes/lift-9kg-legs.json").read_text())
+    # A coarse grid without self-collision: seconds, not minutes.
+    scene.update(duration_s=1.2, time_step_s=0.1, self_collision=False, max_iterations=60)
+    path = tmp_path / "legs.json"
+    path.write_text(json.dumps(scene))
+    want = json.loads(run_cli(cli, "motion", path, "--json"))
+    got = mannequin.motion(path.read_text())
+    assert got["iterations"] == want["iterations"]
+    assert math.isclose(got["energy_j"], want["energy_j"], rel_tol=1e-12)
+    assert math.isclose(got["cop_margin_m"], want["cop_margin_m"], rel_tol=1e-12)
+    names = got["dof_names"]
+    pelvis = [names.index(n) for n in ("pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_rz", "pelvis_ry", "pelvis_rx")]
+    assert np.all(got["torques_nm"][:, pelvis] == 0.0), "the ground carries the pelvis"
+    frames = len(got["times_s"])
+    assert got["ground_wrench"].shape == (frames, 6) and got["cop_m"].shape == (frames, 2)
+    # At rest at both ends the ground carries the weight of the body and the load.
+    weight = (Model("P50M").mass_kg + scene["load"]["mass_kg"]) * 9.81
+    for k in (0, -1):
+        assert math.isclose(got["ground_wrench"][k, 2], weight, rel_tol=1e-9)
+        assert abs(got["ground_wrench"][k, 0]) < 1e-6 and abs(got["ground_wrench"][k, 1]) < 1e-6
+
+
 def test_a_warm_motion_replan_equals_the_cold_motion_of_the_edited_scene():
     path = ROOT / "assets/scenes/lift-9kg-via.json"
     s = mannequin.MotionSession(path.read_text())
