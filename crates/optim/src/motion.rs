@@ -1444,20 +1444,7 @@ impl MotionProblem {
                 let u = (self.q[k * n + dof] - mid) / half;
                 (u * u, 2.0 * u / half)
             };
-            let rmax = (0..nk)
-                .map(|k| ratio(k).0)
-                .fold(f64::NEG_INFINITY, f64::max);
-            let mut sum = 0.0;
-            for k in 0..nk {
-                let (r, dr) = ratio(k);
-                let e = (beta * (r - rmax)).exp();
-                sum += e;
-                self.stance_w[k * nr + li] = e * dr;
-            }
-            for k in 0..nk {
-                self.stance_w[k * nr + li] /= sum;
-            }
-            out[li] = 1.0 - (rmax + sum.ln() / beta);
+            out[li] = 1.0 - smooth_max(beta, nk, ratio, (&mut self.stance_w, nr, li));
         }
         let beta = st.spec.balance_sharpness;
         for (e, row) in st.rows.iter().enumerate() {
@@ -1526,21 +1513,8 @@ impl MotionProblem {
         let beta = self.spec.torque_limit_sharpness;
         for i in 0..n {
             let lim = self.spec.torque_limits[i];
-            let mut rmax = f64::NEG_INFINITY;
-            for k in 0..nk {
-                rmax = rmax.max(lim.ratio_sq(self.tau[k * n + i]).0);
-            }
-            let mut sum = 0.0;
-            for k in 0..nk {
-                let (r, dr) = lim.ratio_sq(self.tau[k * n + i]);
-                let e = (beta * (r - rmax)).exp();
-                sum += e;
-                self.lse[k * n + i] = e * dr;
-            }
-            for k in 0..nk {
-                self.lse[k * n + i] /= sum;
-            }
-            out[i] = 1.0 - (rmax + sum.ln() / beta);
+            let ratio = |k: usize| lim.ratio_sq(self.tau[k * n + i]);
+            out[i] = 1.0 - smooth_max(beta, nk, ratio, (&mut self.lse, n, i));
         }
     }
 
@@ -2316,6 +2290,33 @@ impl Partials {
         }
         Ok(())
     }
+}
+
+/// The smooth maximum `(1/beta) ln sum_k exp(beta r_k)` (never below the true maximum) of
+/// the `nk` values `ratio(k) = (r_k, dr_k)`; writes the softmax weight of each `k` times its
+/// `dr_k` into `w[k * stride + offset]` (`weights = (w, stride, offset)`).
+fn smooth_max(
+    beta: f64,
+    nk: usize,
+    ratio: impl Fn(usize) -> (f64, f64),
+    weights: (&mut [f64], usize, usize),
+) -> f64 {
+    let (w, stride, offset) = weights;
+    let mut rmax = f64::NEG_INFINITY;
+    for k in 0..nk {
+        rmax = rmax.max(ratio(k).0);
+    }
+    let mut sum = 0.0;
+    for k in 0..nk {
+        let (r, dr) = ratio(k);
+        let e = (beta * (r - rmax)).exp();
+        sum += e;
+        w[k * stride + offset] = e * dr;
+    }
+    for k in 0..nk {
+        w[k * stride + offset] /= sum;
+    }
+    rmax + sum.ln() / beta
 }
 
 /// Checks an end posture: one finite value per DOF of `model`, within its range.
