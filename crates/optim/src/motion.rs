@@ -2002,8 +2002,9 @@ impl Partials {
                 &mut self.tp,
                 &mut self.der,
             )?;
-            self.dq.copy_from_slice(&self.der.dtau_dq);
-            self.dqd.copy_from_slice(&self.der.dtau_dqd);
+            // Every column is written by each call: swapping moves them without a copy.
+            std::mem::swap(&mut self.dq, &mut self.der.dtau_dq);
+            std::mem::swap(&mut self.dqd, &mut self.der.dtau_dqd);
             return Ok(());
         }
         if mode == TorqueDerivatives::CentralDifferences {
@@ -2233,15 +2234,14 @@ impl Partials {
                     let li = 6 * s + r;
                     let (g, k1, k2, k3) =
                         (cl.g[s][r][jj], kd.k1[li][jj], kd.k2[li][jj], kd.k3[li][jj]);
+                    let (dq_j, dq_l) = two_columns(&mut self.dq, j, l, n);
+                    let (dqd_j, dqd_l) = two_columns(&mut self.dqd, j, l, n);
+                    let (m_j, m_l) = two_columns(&mut self.mass, j, l, n);
                     for i in 0..n {
-                        let (tq, tqd, m) = (
-                            self.dq[l * n + i],
-                            self.dqd[l * n + i],
-                            self.mass[l * n + i],
-                        );
-                        self.dq[j * n + i] += tq * g + tqd * k1 + m * k2;
-                        self.dqd[j * n + i] += tqd * g + m * k3;
-                        self.mass[j * n + i] += m * g;
+                        let (tq, tqd, m) = (dq_l[i], dqd_l[i], m_l[i]);
+                        dq_j[i] += tq * g + tqd * k1 + m * k2;
+                        dqd_j[i] += tqd * g + m * k3;
+                        m_j[i] += m * g;
                     }
                 }
             }
@@ -2290,6 +2290,16 @@ impl Partials {
         }
         Ok(())
     }
+}
+
+/// Columns `j` and `l > j` of the column-major `n x n` matrix `a`, the first writable.
+fn two_columns(a: &mut [f64], j: usize, l: usize, n: usize) -> (&mut [f64], &[f64]) {
+    debug_assert!(
+        j < l,
+        "a root column comes before the legs' (topological order)"
+    );
+    let (head, tail) = a.split_at_mut(l * n);
+    (&mut head[j * n..(j + 1) * n], &tail[..n])
 }
 
 /// The smooth maximum `(1/beta) ln sum_k exp(beta r_k)` (never below the true maximum) of

@@ -35,9 +35,11 @@
 //! # Derivatives
 //! The torques depend on the root DOF through the legs. The chain rule uses `G` (exact);
 //! the derivatives of `G qd`, `G qdd + c` and of the wrench maps with respect to the six
-//! root coordinates are central differences (step [`FD_STEP`], the legs re-solved each
-//! time), and `dc / d qd_root` is a central difference with a unit step, exact since `c` is
-//! quadratic in the velocities. RNEA's own derivatives stay analytic.
+//! root coordinates are central differences (step [`FD_STEP`]) along the closure's tangent
+//! `(e_j, G e_j)`: the legs are not re-solved, since the points the tangent reaches are off
+//! the closed chain by O(h^2), an error of the central difference's own order. `dc / d
+//! qd_root` is a central difference with a unit step, exact since `c` is quadratic in the
+//! velocities. RNEA's own derivatives stay analytic.
 
 use glam::{DAffine3, DVec3};
 use serde::{Deserialize, Serialize};
@@ -656,8 +658,10 @@ impl Stance {
                         scratch[self.legs[s].dofs[r]] += h * cl.g[s][r][j];
                     }
                 }
-                // Only the chain's frames enter the closure and the wrench maps.
-                solve_chain(model, work, &self.root, &self.legs, &self.chain, scratch)?;
+                // Only the chain's frames enter the closure and the wrench maps. Along the
+                // closure's tangent the legs are off their pins by O(h^2) only, which the
+                // central difference cancels to the same order as re-solving them would.
+                forward_kinematics_subset(model, work, scratch, &self.chain)?;
                 let mut c2 = self.closure(model, work)?;
                 c2.c = self.bias(model, work, &c2, &qd_root);
                 for s in 0..2 {
