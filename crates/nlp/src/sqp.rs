@@ -31,8 +31,11 @@
 //!   constraint updated by Powell's rule `μ_i = max(m |λ_i|, (μ_i + m |λ_i|) / 2)` (as in
 //!   SLSQP; `m = 1.1`), so that the weights follow the multipliers down as well as up, plus
 //!   a second-order correction step against the Maratos effect (N&W §18.3). Trial points are
-//!   evaluated with `want_derivatives = false` except the full step, whose derivatives are
-//!   reused when it is accepted. (A single weight that only grows, N&W eq. 18.36, kept an
+//!   evaluated with `want_derivatives = false`, and the derivatives only at the point taken,
+//!   except the full step after a line search that took its full step: its derivatives come
+//!   with its values, one evaluation when it is taken again. After a backtrack the full step
+//!   is evaluated values first (a rejected full step's derivatives were a quarter of the
+//!   derivative evaluations of the full-body motion). (A single weight that only grows, N&W eq. 18.36, kept an
 //!   early overestimate from a poor first QP for the whole solve and made the line search
 //!   reject nearly every full step on the 105-DOF posture benchmark.)
 //! - **Elastic mode** (as in SNOPT: P. E. Gill, W. Murray, M. A. Saunders, *SIAM J. Optim.*
@@ -476,6 +479,10 @@ pub struct SqpSolver {
     last_kkt: f64,
     last_unreachable: bool,
     evals: usize,
+    /// Whether the last line search took its full step: the next one then evaluates the
+    /// derivatives with the full step's values (one evaluation when it is taken again);
+    /// otherwise values first and the derivatives only at the point it takes.
+    full_step_taken: bool,
     qp_iters: usize,
     report: SolveReport,
     /// Start of the current solve (for the QP's deadline).
@@ -578,6 +585,7 @@ impl SqpSolver {
             last_kkt: f64::INFINITY,
             last_unreachable: false,
             evals: 0,
+            full_step_taken: true,
             qp_iters: 0,
             report: SolveReport::invalid(),
             t0: Instant::now(),
@@ -680,6 +688,7 @@ impl SqpSolver {
         let t0 = Instant::now();
         self.t0 = t0;
         self.evals = 0;
+        self.full_step_taken = true;
         self.qp_iters = 0;
         self.has_best = false;
         self.best_is_current = false;
@@ -1395,10 +1404,12 @@ impl SqpSolver {
                 // The step no longer changes the iterate: no progress is possible.
                 break LineSearch::Failed;
             }
-            let ok = self.evaluate(problem, first);
+            let with_derivatives = first && self.full_step_taken;
+            let ok = self.evaluate(problem, with_derivatives);
             let phi = if ok { self.merit(true) } else { f64::INFINITY };
             if phi <= phi0 + eta * alpha * ddir + slack {
-                if !first && !self.evaluate(problem, true) {
+                self.full_step_taken = first;
+                if !with_derivatives && !self.evaluate(problem, true) {
                     // Derivatives failed at an acceptable point: keep backtracking.
                     alpha *= 0.5;
                     if alpha < self.options.min_step {
@@ -1422,10 +1433,12 @@ impl SqpSolver {
                 }
                 if self.second_order_correction(problem, &p, phi0, eta * ddir + slack) == Some(true)
                 {
+                    self.full_step_taken = true;
                     break LineSearch::Accepted;
                 }
             }
             first = false;
+            self.full_step_taken = false;
             // Safeguarded quadratic interpolation of φ along p.
             let denom = phi - phi0 - ddir * alpha;
             let mut next = if phi.is_finite() && denom > 0.0 {
@@ -1522,11 +1535,15 @@ impl SqpSolver {
         let psoc = std::mem::take(&mut self.psoc);
         self.set_trial_point(&psoc, 1.0);
         self.psoc = psoc;
-        if !self.evaluate(problem, true) {
+        if !self.evaluate(problem, false) {
             return Some(false);
         }
         let phi = self.merit(true);
         if phi <= phi0 + decrease {
+            // The derivatives only at the point taken.
+            if !self.evaluate(problem, true) {
+                return Some(false);
+            }
             for i in 0..n {
                 self.svec[i] = self.xt[i] - self.x[i];
             }

@@ -818,6 +818,101 @@ fn line_search_does_not_request_derivatives_for_rejected_points() {
 }
 
 #[test]
+fn derivatives_are_evaluated_with_a_trial_only_after_a_full_step() {
+    use std::cell::RefCell;
+    // Each evaluation (derivatives asked or not), and a mark at every accepted step.
+    let log: RefCell<Vec<Option<bool>>> = RefCell::new(Vec::new());
+    let mut p = rosenbrock(vec![-2.0; 2], vec![2.0; 2]);
+    let mut solver = SqpSolver::for_problem(&p, SqpOptions::default());
+    let mut x = vec![-1.2, 1.0];
+    let mut recorder = |_: &IterationInfo| {
+        log.borrow_mut().push(None);
+        ControlFlow::Continue(())
+    };
+    // Wrap the problem so that each evaluation is logged.
+    struct Logged<'a, P> {
+        inner: &'a mut P,
+        log: &'a RefCell<Vec<Option<bool>>>,
+    }
+    impl<P: NlpProblem> NlpProblem for Logged<'_, P> {
+        fn dims(&self) -> (usize, usize, usize) {
+            self.inner.dims()
+        }
+        fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
+            self.inner.bounds(lb, ub)
+        }
+        fn eval(
+            &mut self,
+            x: &[f64],
+            want_derivatives: bool,
+            f: &mut f64,
+            grad: &mut [f64],
+            c_eq: &mut [f64],
+            jac_eq: &mut [f64],
+            c_ineq: &mut [f64],
+            jac_ineq: &mut [f64],
+        ) {
+            self.log.borrow_mut().push(Some(want_derivatives));
+            self.inner
+                .eval(x, want_derivatives, f, grad, c_eq, jac_eq, c_ineq, jac_ineq);
+        }
+    }
+    let r = {
+        let mut logged = Logged {
+            inner: &mut p,
+            log: &log,
+        };
+        solver.solve_with_progress(&mut logged, &mut x, SqpStart::Cold, &mut recorder)
+    };
+    assert_eq!(r.status, SqpStatus::Converged);
+    // Split the log into line searches: the evaluations between two accepted steps.
+    let log = log.into_inner();
+    let mut searches: Vec<Vec<bool>> = Vec::new();
+    let mut cur = Vec::new();
+    for e in log {
+        match e {
+            Some(d) => cur.push(d),
+            None => searches.push(std::mem::take(&mut cur)),
+        }
+    }
+    // The first holds the starting point's evaluation only.
+    assert_eq!(searches[0], vec![true]);
+    let (mut backtracked, mut wasted) = (0, 0);
+    for k in 1..searches.len() {
+        let s = &searches[k];
+        assert!(
+            !s.is_empty() && s[s.len() - 1],
+            "derivatives at the point taken: {s:?}"
+        );
+        // The full step was taken: evaluated with its derivatives, or values first and then
+        // the derivatives at that same point.
+        let prev = &searches[k - 1];
+        let after_full_step = *prev == [true] || *prev == [false, true];
+        for (i, &d) in s[..s.len() - 1].iter().enumerate() {
+            if d {
+                assert!(
+                    i == 0 && after_full_step,
+                    "derivatives at a rejected trial of search {k}: {s:?}"
+                );
+                wasted += 1;
+            }
+        }
+        if s.len() > 1 {
+            backtracked += 1;
+        }
+        if !after_full_step {
+            assert!(!s[0], "values first after a backtrack: {s:?}");
+        }
+    }
+    assert!(
+        backtracked > 0,
+        "the test needs line searches that backtrack"
+    );
+    assert!(wasted < backtracked, "{wasted} wasted of {backtracked}");
+    assert_eq!(p.derivative_calls, searches.len() + wasted);
+}
+
+#[test]
 fn initial_hessian_diagonal_is_used() {
     // A badly scaled quadratic: the exact diagonal Hessian converges in one step.
     struct Scaled;
