@@ -623,6 +623,11 @@ pub struct MotionProblem {
     legs_start: Vec<f64>,
     coll_legs_start: Vec<f64>,
     coll_closures: Vec<Closure>,
+    /// The control points of the grid's values (postures, rates, torques, closures, sphere
+    /// centres) when they are current: a derivative evaluation at the point the line search
+    /// took reuses the values its trial computed.
+    values_ctrl: Vec<f64>,
+    values_current: bool,
     /// Supply [`MotionProblem::gauss_newton_diagonal`] as the initial Hessian. Default true.
     pub use_diagonal: bool,
     /// How `d tau / d q` and `d tau / d qd` are computed. Default analytic.
@@ -916,6 +921,8 @@ impl MotionProblem {
             f_scale: 1.0,
             data,
             ctrl: vec![0.0; n * nc],
+            values_ctrl: vec![0.0; n * nc],
+            values_current: false,
             q: q_grid,
             qd: vec![0.0; nk * n],
             qdd: vec![0.0; nk * n],
@@ -1015,6 +1022,7 @@ impl MotionProblem {
         if !target.is_finite() {
             return invalid("a via point's target must be finite");
         }
+        self.values_current = false;
         let Some(v) = self.spec.via.get_mut(i) else {
             return invalid(format!(
                 "no via point {i} (the motion has {})",
@@ -1039,6 +1047,7 @@ impl MotionProblem {
     ) -> Result<(), MotionError> {
         check_end_posture(&self.spec.model, "q_initial", q_initial)?;
         check_end_posture(&self.spec.model, "q_final", q_final)?;
+        self.values_current = false;
         if let (Some(old), Some(spec)) = (&self.stance, self.spec.stance) {
             let st = Stance::new(&self.model, spec, q_initial, q_final)?;
             let moved = old
@@ -1341,6 +1350,11 @@ impl MotionProblem {
     /// double support: the legs solved, the ground's reaction taken off the torques), and
     /// the postures and sphere centres on the collision grid.
     fn evaluate_values(&mut self) -> Result<(), SkeletonError> {
+        if self.values_current && self.values_ctrl == self.ctrl {
+            return Ok(());
+        }
+        // Partly overwritten until it succeeds.
+        self.values_current = false;
         let (n, nc) = (self.n, self.nc);
         if self.stance.is_some() {
             self.q.copy_from_slice(&self.legs_start);
@@ -1423,6 +1437,8 @@ impl MotionProblem {
             self.legs_start.copy_from_slice(&self.q);
             self.coll_legs_start.copy_from_slice(&self.coll_q);
         }
+        self.values_ctrl.copy_from_slice(&self.ctrl);
+        self.values_current = true;
         Ok(())
     }
 
