@@ -35,9 +35,9 @@
 //!   except the full step after a line search that took its full step: its derivatives come
 //!   with its values, one evaluation when it is taken again. After a backtrack the full step
 //!   is evaluated values first (a rejected full step's derivatives were a quarter of the
-//!   derivative evaluations of the full-body motion). (A single weight that only grows, N&W eq. 18.36, kept an
-//!   early overestimate from a poor first QP for the whole solve and made the line search
-//!   reject nearly every full step on the 105-DOF posture benchmark.)
+//!   derivative evaluations of the full-body motion). (A single weight that only grows, N&W
+//!   eq. 18.36, kept an early overestimate from a poor first QP for the whole solve and made
+//!   the line search reject nearly every full step on the 105-DOF posture benchmark.)
 //! - **Elastic mode** (as in SNOPT: P. E. Gill, W. Murray, M. A. Saunders, *SIAM J. Optim.*
 //!   12, 2002): when the linearised constraints are inconsistent (QP infeasible) or the line
 //!   search cannot reduce an infeasibility, the solver switches to
