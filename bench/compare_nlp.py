@@ -462,8 +462,13 @@ def constraint_rows(prob: Problem, q, frames: Frames, lib) -> tuple[list, list, 
         else:
             a = frames.direction(c["joint"], c["axis_in_joint"])
             u1, u2 = c["perpendicular"]
-            per_eq[k] = [_dot(a, u1), _dot(a, u2)]
-            per_in[k] = [_dot(a, c["direction"])]
+            # The Gibbs vector of the rotation from a to the direction, in the
+            # perpendicular plane: 2 (a . u_k) / (1 + a . d), as ours (`optim::posture`,
+            # `AxisRows`).
+            cd = _dot(a, c["direction"])
+            e = 2 / lib.fmax(1 + cd, 1e-3)
+            per_eq[k] = [e * _dot(a, u1), e * _dot(a, u2)]
+            per_in[k] = [cd]
     eq, used = [], {k: 0 for k in per_eq}
     for r in prob.eq_rows:
         if r["owner"] != "constraint":

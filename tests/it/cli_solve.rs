@@ -82,6 +82,71 @@ fn standing_knees_do_not_lock_on_their_limit() {
     }
 }
 
+/// The objective of the cold solve of `scene` (JSON text) by `mannequin solve`, converged.
+fn cold_objective(name: &str, scene: &str) -> f64 {
+    let dir = std::env::temp_dir().join(format!("mannequin-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("scene.json");
+    std::fs::write(&path, scene).expect("scene");
+    let out = mannequin(&["solve", path.to_str().expect("utf8"), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["status"], "Converged", "{name}");
+    v["objective"].as_f64().expect("objective")
+}
+
+#[test]
+fn a_hand_turned_far_from_its_direction_reaches_ipopts_optimum() {
+    // Random scene P0244 of `mannequin bench export-nlp --random 500 --seed 1`: the right hand's
+    // axis to be turned about 100 degrees, the elbow on a plane. With the orientation rows as
+    // the sine's components the linearised constraints were inconsistent at the start, and the
+    // solve, after an elastic phase, stopped at 2.78. IPOPT (CasADi 3.8.2, exact Hessian,
+    // `bench/compare_nlp.py`) from the same start reaches 0.139043.
+    let f = cold_objective(
+        "axis",
+        r#"{"anthropometry": {"preset": "P5F"}, "frozen": ["hands"],
+            "objectives": {"discomfort": 1.0, "joint_displacement": 1.0},
+            "orientations": [{"axis": [0.0, 1.0, 0.0], "segment": "r_hand",
+              "direction": [0.47062350759367116, 0.6709894292144116, 0.5729630878012545]}],
+            "planes": [{"normal": [0.0, 0.0, 1.0], "offset": 1.0171523702848335, "point": "r_elbow", "side": "on"}],
+            "stance": {"balance": false},
+            "targets": [{"pin": true, "point": "l_heel"}, {"pin": true, "point": "r_heel"},
+              {"point": "r_palm", "target": [0.39568061901705837, -0.22627528329374766, 0.8921065492021977]}]}"#,
+    );
+    assert!(
+        f <= 0.139043 * (1.0 + 1e-5) + 1e-5,
+        "objective {f}, IPOPT's 0.139043"
+    );
+}
+
+#[test]
+fn huge_first_multipliers_do_not_lead_to_a_worse_optimum() {
+    // Random scene P0161 of `mannequin bench export-nlp --random 500 --seed 1`: both heels
+    // pinned with balance, the right elbow on a plane, both palms on targets. The first QP's
+    // working set is nearly dependent and its multipliers are about 1e10: with penalty weights
+    // that large the line search accepted any rise of the objective for a fall of the
+    // violation for some 30 iterations, and the solve ended at 0.485576. IPOPT (CasADi 3.8.2,
+    // exact Hessian, `bench/compare_nlp.py`) from the same start reaches 0.290812.
+    let f = cold_objective(
+        "penalty",
+        r#"{"anthropometry": {"preset": "P5F"}, "frozen": ["hands"],
+            "objectives": {"discomfort": 1.0, "joint_displacement": 1.0},
+            "planes": [{"normal": [0.0, 0.0, 1.0], "offset": 1.0177751495176275, "point": "r_elbow", "side": "on"}],
+            "stance": {"balance": true},
+            "targets": [{"pin": true, "point": "l_heel"}, {"pin": true, "point": "r_heel"},
+              {"point": "r_palm", "target": [-0.13109677166694828, -0.36890925503178085, 0.8376924667573882]},
+              {"point": "l_palm", "target": [0.43041558530567503, 0.27774659546707486, 1.0644169365481742]}]}"#,
+    );
+    assert!(
+        f <= 0.290812 * (1.0 + 1e-5) + 1e-5,
+        "objective {f}, IPOPT's 0.290812"
+    );
+}
+
 #[test]
 fn solve_prints_report_posture_and_torques() {
     let dir = std::env::temp_dir().join(format!("mannequin-solve-{}", std::process::id()));

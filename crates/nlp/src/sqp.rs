@@ -30,7 +30,10 @@
 //!   `φ(x) = f(x) + Σ_i μ_i |c_E,i(x)| + Σ_j μ_j max(0, -c_I,j(x))`, one weight per
 //!   constraint updated by Powell's rule `μ_i = max(m |λ_i|, (μ_i + m |λ_i|) / 2)` (as in
 //!   SLSQP; `m = 1.1`), so that the weights follow the multipliers down as well as up, plus
-//!   a second-order correction step against the Maratos effect (N&W §18.3). Trial points are
+//!   a second-order correction step against the Maratos effect (N&W §18.3). The weights are
+//!   capped at [`SqpOptions::penalty_cap`] times `max(1, ‖∇f‖_∞)` while the step stays a
+//!   descent direction of the capped merit (multipliers of a nearly dependent working set
+//!   can be ten orders above the optimal ones). Trial points are
 //!   evaluated with `want_derivatives = false`, and the derivatives only at the point taken,
 //!   except the full step after a line search that took its full step: its derivatives come
 //!   with its values, one evaluation when it is taken again. After a backtrack the full step
@@ -48,8 +51,11 @@
 //!   large enough) and is reported as [`SqpStatus::Unreachable`] with the per-constraint
 //!   residuals in [`SqpSolver::residual_eq`] / [`SqpSolver::residual_ineq`]. The slack block
 //!   of the QP Hessian is a small proximal term `δ_i`, `δ_i = elastic_proximal * ρ w_i`,
-//!   which keeps the QP strictly convex without biasing its fixed point. Callers that relax
-//!   infeasible problems their own way can turn it off ([`SqpOptions::elastic_mode`]).
+//!   which keeps the QP strictly convex without biasing its fixed point. The first elastic
+//!   QP's working set holds every slack at its lower bound beside the last working set, so
+//!   that the dual method drops the few slacks that must grow instead of adding every other
+//!   one. Callers that relax infeasible problems their own way can turn it off
+//!   ([`SqpOptions::elastic_mode`]).
 //!
 //! # Multiplier convention
 //! The Lagrangian is `L = f - λ_E^T c_E - λ_I^T c_I - z_l^T (x - lb) - z_u^T (ub - x)` with
@@ -235,6 +241,14 @@ pub struct SqpOptions {
     /// step, and `B` is reset to its initial matrix when a diagonal entry of `B^{-1}` exceeds
     /// `1 / (hessian_floor * scale)`. Default `1e-3`.
     pub hessian_floor: f64,
+    /// Largest weight of the l1 merit function, relative to `max(1, ‖∇f‖_∞)` at the
+    /// iterate. Powell's rule sets each weight from its constraint's multiplier; a nearly
+    /// dependent working set gives multipliers many orders above the optimal ones, and
+    /// weights that large let the line search trade any rise of `f` for a fall of the
+    /// violation. The cap holds only while the step remains a descent direction of the
+    /// capped merit (half the decrease the uncapped weights promise); otherwise the weights
+    /// are Powell's. `f64::INFINITY` turns it off. Default `100`.
+    pub penalty_cap: f64,
     /// Options of the QP subproblem solver.
     pub qp: QpOptions,
 }
@@ -254,6 +268,7 @@ impl Default for SqpOptions {
             min_step: 1e-10,
             second_order_correction: true,
             hessian_floor: 1e-3,
+            penalty_cap: 100.0,
             qp: QpOptions::default(),
         }
     }
@@ -476,6 +491,8 @@ pub struct SqpSolver {
     mu: f64,
     /// Per-constraint l1 penalty weights (equalities, then inequalities).
     mu_w: Vec<f64>,
+    /// The weights before this iteration's update (for the fallback from the capped ones).
+    mu_prev: Vec<f64>,
     last_kkt: f64,
     last_unreachable: bool,
     evals: usize,
@@ -582,6 +599,7 @@ impl SqpSolver {
             rho_s: vec![0.0; ns],
             mu: 0.0,
             mu_w: vec![0.0; me + mi],
+            mu_prev: vec![0.0; me + mi],
             last_kkt: f64::INFINITY,
             last_unreachable: false,
             evals: 0,
@@ -896,15 +914,43 @@ impl SqpSolver {
             // effect) for the rest of the solve; μ_i >= |λ_i| makes the QP step a descent
             // direction, D φ <= -p^T B p, and the margin keeps that strict when the
             // multipliers sit at their elastic bound.
+            //
+            // They are capped at `penalty_cap * max(1, ‖∇f‖_∞)` as long as the step stays a
+            // descent direction with at least half the decrease p^T B p that the uncapped
+            // weights promise: a nearly dependent working set (the standing start of a posture
+            // with both feet pinned) gives multipliers of 1e10, and weights that large made
+            // the merit ignore the objective for dozens of iterations, which led the solve
+            // into a worse local optimum.
+            self.mu_prev.copy_from_slice(&self.mu_w);
+            let cap = self.options.penalty_cap * norm_inf(&self.cur.grad).max(1.0);
+            let mut capped = false;
             for (w, l) in self.mu_w.iter_mut().zip(self.lhe.iter().chain(&self.lhi)) {
                 let l = PENALTY_MARGIN * l.abs();
                 if l.is_finite() {
-                    *w = l.max(0.5 * (*w + l));
+                    let powell = l.max(0.5 * (*w + l));
+                    capped |= powell > cap;
+                    *w = powell.min(cap);
                 }
             }
             self.mu = norm_inf(&self.mu_w);
             let dir = dot(&self.qg[..nq], &self.p[..nq]);
-            let ddir = dir - self.model_violation_weighted(false);
+            let mut ddir = dir - self.model_violation_weighted(false);
+            if capped {
+                let pbp = dot(&self.p[..n], &self.bp[..n]);
+                // Also when either is NaN.
+                let descent = ddir <= -0.5 * pbp;
+                if !descent {
+                    let lams = self.lhe.iter().chain(&self.lhi);
+                    for ((w, prev), l) in self.mu_w.iter_mut().zip(&self.mu_prev).zip(lams) {
+                        let l = PENALTY_MARGIN * l.abs();
+                        if l.is_finite() {
+                            *w = l.max(0.5 * (prev + l));
+                        }
+                    }
+                    self.mu = norm_inf(&self.mu_w);
+                    ddir = dir - self.model_violation_weighted(false);
+                }
+            }
 
             // Gradient of the Lagrangian at x_k with the new multipliers (bounds cancel).
             self.lagrangian_gradient_cur();
@@ -1097,6 +1143,17 @@ impl SqpSolver {
         }
         for j in 0..mi {
             self.sl[2 * me + j] = (-self.cur.ci[j]).max(0.0);
+        }
+        // The elastic QP's working set starts with every slack at its lower bound (zero after
+        // the step) beside the last working set: at the elastic solution nearly all slacks
+        // are zero, and the dual method only drops those that must grow instead of adding
+        // each of them (273 QP iterations for the first elastic QP of a 55-DOF posture).
+        let (n, ns) = (self.n, self.ns);
+        for k in 0..ns {
+            let id = me + mi + 2 * (n + k);
+            if !self.active.contains(&id) {
+                self.active.push(id);
+            }
         }
     }
 

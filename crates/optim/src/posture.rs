@@ -141,9 +141,10 @@ pub enum PostureConstraint {
         /// On the plane or in the half-space in front of it.
         side: PlaneSide,
     },
-    /// A segment axis points along a world direction: the axis has no component along two
-    /// directions perpendicular to `direction` (2 equalities) and a positive one along it
-    /// (1 inequality).
+    /// A segment axis points along a world direction: the rotation from the axis to
+    /// `direction` vanishes (2 equalities: its Gibbs vector's components in the plane
+    /// perpendicular to `direction`) and the axis has a positive component along it (1
+    /// inequality).
     Axis {
         /// Joint (segment) frame.
         joint: usize,
@@ -200,6 +201,43 @@ impl PostureConstraint {
                 ..
             } => 1,
             PostureConstraint::Axis { .. } => 1,
+        }
+    }
+}
+
+/// The equality rows of [`PostureConstraint::Axis`] at the world axis `a` (unit): the
+/// rotation that takes `a` onto `direction` (`d`) as a Gibbs vector, `2 tan(θ/2) n` with `θ`
+/// the angle between them and `n` the axis of that rotation, in the coordinates `u1`, `u2`
+/// of the plane perpendicular to `d` (`u2 = d x u1`); and the rows' gradients with respect to
+/// an angular velocity of the segment.
+///
+/// With `b_k = a . u_k` the rows are `2 b_k / (1 + a . d)`: the sine's components `b`
+/// rescaled by `1 / cos²(θ/2)`. Both vanish at the same postures (`a = d`) and agree to
+/// second order there, but the sine's rows linearise inconsistently far from it: `b` is at a
+/// maximum along every rotation when `a` is perpendicular to `d` (its gradient `a x u` is
+/// zero for `u` along `a`), so a hand to be turned 90 degrees sent the SQP into elastic mode
+/// at the first step. The Gibbs rows have a full-rank gradient for every `θ < π`, and their
+/// linearisation asks for a turn of `sin θ` (at most 1 rad) along `n` where the sine's asks
+/// for `tan θ`; the rotation vector (`θ n`, which asks for all of `θ`) took steps too long
+/// for the rest of the linearised posture. Near `θ = π` the denominator is held finite.
+struct AxisRows {
+    value: [f64; 2],
+    omega: [DVec3; 2],
+}
+
+impl AxisRows {
+    fn new(a: DVec3, d: DVec3, u1: DVec3, u2: DVec3) -> AxisRows {
+        let b = [a.dot(u1), a.dot(u2)];
+        let db = [a.cross(u1), a.cross(u2)];
+        let e = (1.0 + a.dot(d)).max(1e-3);
+        // d(a . d) = ω . (a x d).
+        let de = a.cross(d);
+        AxisRows {
+            value: [2.0 * b[0] / e, 2.0 * b[1] / e],
+            omega: [
+                (db[0] - de * (b[0] / e)) * (2.0 / e),
+                (db[1] - de * (b[1] / e)) * (2.0 / e),
+            ],
         }
     }
 }
@@ -1087,12 +1125,12 @@ impl PostureProblem {
                     let a = data.world_from_joint[*joint].matrix3 * *axis_in_joint;
                     let u1 = direction.any_orthonormal_vector();
                     let u2 = direction.cross(u1);
-                    // d(a)/dq_j = omega_j x a, so d(a . u)/dq_j = omega_j . (a x u).
-                    for (k, u) in [u1, u2].into_iter().enumerate() {
-                        c_eq[ie + k] = a.dot(u);
-                        if derivatives {
-                            put(jac_eq, ie + k, ja, a.cross(u), 1.0);
-                        }
+                    let rows = AxisRows::new(a, *direction, u1, u2);
+                    c_eq[ie] = rows.value[0];
+                    c_eq[ie + 1] = rows.value[1];
+                    if derivatives {
+                        put(jac_eq, ie, ja, rows.omega[0], 1.0);
+                        put(jac_eq, ie + 1, ja, rows.omega[1], 1.0);
                     }
                     ie += 2;
                     c_ineq[ii] = a.dot(*direction);
@@ -1386,4 +1424,72 @@ fn assign_slots(slots: &mut Vec<Option<(u16, u16)>>, chosen: &[(f64, (u16, u16))
 /// Whether DOF `i` is one of the floating base's.
 fn is_root_dof(model: &Model, i: usize) -> bool {
     i < model.floating_base_dofs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DMat3;
+
+    /// The axis `d` turned by `theta` about the unit `about` (perpendicular to `d`).
+    fn turned(d: DVec3, about: DVec3, theta: f64) -> DVec3 {
+        DMat3::from_axis_angle(about, theta) * d
+    }
+
+    #[test]
+    fn axis_rows_are_the_rotation_vector_and_their_gradient_is_its_derivative() {
+        let d = DVec3::new(0.3, -0.5, 0.8).normalize();
+        let u1 = d.any_orthonormal_vector();
+        let u2 = d.cross(u1);
+        let about = (u1 * 0.6 + u2 * 0.8).normalize();
+        for theta in [
+            0.0,
+            3e-5,
+            2e-4,
+            0.3,
+            1.2,
+            std::f64::consts::FRAC_PI_2,
+            2.0,
+            2.9,
+        ] {
+            let a = turned(d, about, theta);
+            let rows = AxisRows::new(a, d, u1, u2);
+            // The rows' length is 2 tan(θ/2): the Gibbs vector of the rotation taking a to d.
+            let len = rows.value[0].hypot(rows.value[1]);
+            let want = 2.0 * (theta / 2.0).tan();
+            assert!(
+                (len - want).abs() < 1e-12 * (1.0 + want),
+                "theta {theta}: |rows| {len}"
+            );
+            // Central differences along three angular velocities.
+            let h = 1e-6;
+            for w in [DVec3::X, DVec3::Y, DVec3::Z] {
+                let ap = DMat3::from_axis_angle(w, h) * a;
+                let am = DMat3::from_axis_angle(w, -h) * a;
+                let (rp, rm) = (AxisRows::new(ap, d, u1, u2), AxisRows::new(am, d, u1, u2));
+                for k in 0..2 {
+                    let fd = (rp.value[k] - rm.value[k]) / (2.0 * h);
+                    let an = rows.omega[k].dot(w);
+                    assert!(
+                        (fd - an).abs() < 1e-7 * (1.0 + an.abs()),
+                        "theta {theta}, row {k}, omega {w}: {an} against {fd}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn axis_rows_have_a_full_rank_gradient_where_the_sine_rows_do_not() {
+        // The axis perpendicular to the direction: the sine rows' gradients (a x u1, a x u2)
+        // have rank 1 there; the angle's have rank 2.
+        let d = DVec3::Z;
+        let (u1, u2) = (DVec3::X, DVec3::Y);
+        let a = DVec3::X;
+        let rows = AxisRows::new(a, d, u1, u2);
+        let sine = [a.cross(u1), a.cross(u2)];
+        assert!(sine[0].cross(sine[1]).length() < 1e-15);
+        let area = rows.omega[0].cross(rows.omega[1]).length();
+        assert!(area > 0.5, "rank-2 gradient expected, area {area}");
+    }
 }

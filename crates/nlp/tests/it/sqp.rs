@@ -673,6 +673,48 @@ fn inconsistent_inequalities_are_unreachable() {
 }
 
 #[test]
+fn the_elastic_qp_starts_with_its_slacks_at_zero() {
+    // The inconsistent pair of the test above beside 30 inequalities that hold with room to
+    // spare: in elastic mode each of the 32 rows has a slack, and nearly all of them are zero
+    // at the elastic QP's solution. Its working set starts with every slack at its bound, so
+    // the dual method drops the two that must grow instead of adding thirty-odd bounds one
+    // per iteration: the whole solve takes fewer QP iterations than there are slacks.
+    const M: usize = 32;
+    let mut p = Closure::new(
+        2,
+        0,
+        M,
+        vec![-5.0; 2],
+        vec![5.0; 2],
+        |x: &[f64], (f, g, _, _, ci, ji): Out<'_>| {
+            *f = 0.5 * (x[0] * x[0] + x[1] * x[1]);
+            g[0] = x[0];
+            g[1] = x[1];
+            ci[0] = x[0] + x[1] - 3.0;
+            ci[1] = 1.0 - x[0] - x[1];
+            ji[..4].copy_from_slice(&[1.0, 1.0, -1.0, -1.0]);
+            for k in 2..M {
+                // x0 + t_k x1 >= -8: true wherever |x| <= 5 and |t_k| < 0.6.
+                let t = (k as f64 - 17.0) / 30.0;
+                ci[k] = x[0] + t * x[1] + 8.0;
+                ji[2 * k] = 1.0;
+                ji[2 * k + 1] = t;
+            }
+        },
+    );
+    let mut solver = SqpSolver::for_problem(&p, SqpOptions::default());
+    let mut x = vec![0.0, 0.0];
+    let r = solver.solve(&mut p, &mut x, SqpStart::Cold);
+    assert_eq!(r.status, SqpStatus::Unreachable, "{r:?}");
+    assert!(r.elastic);
+    assert!(
+        (x[0] - 0.5).abs() < 1e-5 && (x[1] - 0.5).abs() < 1e-5,
+        "{x:?}"
+    );
+    assert!(r.qp_iterations < M, "{} QP iterations", r.qp_iterations);
+}
+
+#[test]
 fn nan_input_gives_a_status() {
     let mut p = hs71_problem();
     let mut solver = SqpSolver::for_problem(&p, SqpOptions::default());
