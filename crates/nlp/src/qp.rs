@@ -109,6 +109,14 @@ pub enum QpStart<'a> {
     /// negative are dropped, so any list is acceptable (entries beyond the solver's `n`
     /// capacity are ignored).
     WorkingSet(&'a [usize]),
+    /// From the previous solve's final factorisation, for a QP that differs from the previous
+    /// one only in its right-hand sides `b_E` and `b_I`: the same `H^{-1}`, `g`, `A_E`, `A_I`,
+    /// bounds and dimensions (the caller's promise; e.g. the SQP's second-order correction).
+    /// Skips rebuilding the factorisation of the working set, the warm start's main cost (and,
+    /// with [`QpHessian::Dense`], the factorisation of `H`, which is the last one's). When the
+    /// previous solve did not end [`QpStatus::Optimal`] or had other dimensions it is
+    /// [`QpStart::Previous`].
+    Resolve,
 }
 
 /// Outcome of a QP solve.
@@ -537,10 +545,25 @@ impl QpSolver {
             self.core.reset_dims(0, 0, 0);
             return QpStatus::InvalidInput;
         }
+        let c = &self.core;
+        let mut hot = start == QpStart::Resolve
+            && self.status == QpStatus::Optimal
+            && (c.n, c.me, c.mi) == (n, me, mi);
+        // A dense H is the one factorised last time (the caller's promise): its inverse is
+        // kept, and factorising it again would overwrite the working set's columns (`w` is
+        // the inversion's workspace).
+        let mut hessian = qp.hessian;
+        if hot && matches!(hessian, QpHessian::Dense(_)) {
+            if self.hinv_n == Some(n) {
+                hessian = QpHessian::Reuse;
+            } else {
+                hot = false;
+            }
+        }
         // Save the warm-start set before the core is reset (Previous refers to it).
         let warm_len = match start {
             QpStart::Cold => 0,
-            QpStart::Previous => {
+            QpStart::Previous | QpStart::Resolve => {
                 let c = &mut self.core;
                 let q = c.q.min(c.cap_n);
                 c.warm[..q].copy_from_slice(&c.active[..q]);
@@ -554,10 +577,12 @@ impl QpSolver {
             }
         };
         self.core.warm_len = warm_len;
-        self.core.reset_dims(n, me, mi);
+        if !hot {
+            self.core.reset_dims(n, me, mi);
+        }
 
         // Resolve H^{-1}.
-        let hinv: &[f64] = match qp.hessian {
+        let hinv: &[f64] = match hessian {
             QpHessian::Dense(h) => {
                 if h.len() != n * n {
                     return QpStatus::InvalidInput;
@@ -609,6 +634,7 @@ impl QpSolver {
             &mut self.iterations,
             &mut self.objective,
             self.deadline,
+            hot,
         )
     }
 
@@ -844,6 +870,7 @@ impl Core {
         iters: &mut usize,
         objective: &mut f64,
         deadline: Option<Instant>,
+        hot: bool,
     ) -> QpStatus {
         let (n, me, mi) = (self.n, self.me, self.mi);
         let dep_tol = opt.dependence_tol.max(0.0);
@@ -852,40 +879,44 @@ impl Core {
         if (0..n).any(|k| d.lb[k] > d.ub[k]) {
             return QpStatus::Infeasible;
         }
-        for i in 0..me + mi {
-            let row = d.row(i).unwrap_or(&[]);
-            self.row_norm[i] = dot(row, row).sqrt().max(f64::MIN_POSITIVE);
-        }
-        // x0 = -H^{-1} g.
-        for i in 0..n {
-            self.x0[i] = -dot(&d.hinv[i * n..i * n + n], d.g);
-        }
-        if !self.x0[..n].iter().all(|v| v.is_finite()) {
-            return QpStatus::NumericalFailure;
-        }
-        // Equalities, then the warm-start working set, factorisation only.
-        for i in 0..me {
-            match self.try_add(d, i, dep_tol, 0.0) {
-                Add::Added => {}
-                Add::Dependent => self.pos[i] = SKIPPED,
-                Add::NotConvex => return QpStatus::NotConvex,
+        // With `hot` (QpStart::Resolve) the factorisation of the previous solve's final
+        // working set, x0 and the row norms are those of this QP already.
+        if !hot {
+            for i in 0..me + mi {
+                let row = d.row(i).unwrap_or(&[]);
+                self.row_norm[i] = dot(row, row).sqrt().max(f64::MIN_POSITIVE);
             }
-        }
-        // General rows first (their Schur column costs O(n q), so add them while q is small),
-        // then bounds (O(q) each).
-        for pass in 0..2 {
-            for t in 0..self.warm_len {
-                let id = self.warm[t];
-                if id < me
-                    || id >= d.total()
-                    || (id < me + mi) != (pass == 0)
-                    || self.pos[id] != NOT_ACTIVE
-                    || !d.is_finite_constraint(id)
-                {
-                    continue;
+            // x0 = -H^{-1} g.
+            for i in 0..n {
+                self.x0[i] = -dot(&d.hinv[i * n..i * n + n], d.g);
+            }
+            if !self.x0[..n].iter().all(|v| v.is_finite()) {
+                return QpStatus::NumericalFailure;
+            }
+            // Equalities, then the warm-start working set, factorisation only.
+            for i in 0..me {
+                match self.try_add(d, i, dep_tol, 0.0) {
+                    Add::Added => {}
+                    Add::Dependent => self.pos[i] = SKIPPED,
+                    Add::NotConvex => return QpStatus::NotConvex,
                 }
-                if self.try_add(d, id, dep_tol, 0.0) == Add::NotConvex {
-                    return QpStatus::NotConvex;
+            }
+            // General rows first (their Schur column costs O(n q), so add them while q is small),
+            // then bounds (O(q) each).
+            for pass in 0..2 {
+                for t in 0..self.warm_len {
+                    let id = self.warm[t];
+                    if id < me
+                        || id >= d.total()
+                        || (id < me + mi) != (pass == 0)
+                        || self.pos[id] != NOT_ACTIVE
+                        || !d.is_finite_constraint(id)
+                    {
+                        continue;
+                    }
+                    if self.try_add(d, id, dep_tol, 0.0) == Add::NotConvex {
+                        return QpStatus::NotConvex;
+                    }
                 }
             }
         }

@@ -30,7 +30,9 @@
 //!   `φ(x) = f(x) + Σ_i μ_i |c_E,i(x)| + Σ_j μ_j max(0, -c_I,j(x))`, one weight per
 //!   constraint updated by Powell's rule `μ_i = max(m |λ_i|, (μ_i + m |λ_i|) / 2)` (as in
 //!   SLSQP; `m = 1.1`), so that the weights follow the multipliers down as well as up, plus
-//!   a second-order correction step against the Maratos effect (N&W §18.3). The weights are
+//!   a second-order correction step against the Maratos effect (N&W §18.3), whose QP differs
+//!   from the step's only in its constants and restarts from its factorisation
+//!   ([`QpStart::Resolve`]). The weights are
 //!   capped at [`SqpOptions::penalty_cap`] times `max(1, ‖∇f‖_∞)` while the step stays a
 //!   descent direction of the capped merit (multipliers of a nearly dependent working set
 //!   can be ten orders above the optimal ones). Trial points are
@@ -826,7 +828,7 @@ impl SqpSolver {
                 return self.finish(SqpStatus::TimeLimit, true, x, t0, k);
             }
             self.build_qp();
-            let status = self.solve_qp();
+            let status = self.solve_qp(false);
             match status {
                 QpStatus::Optimal => {}
                 QpStatus::TimeLimit => return self.finish(SqpStatus::TimeLimit, true, x, t0, k),
@@ -1215,7 +1217,10 @@ impl SqpSolver {
 
     /// Solves the QP built by [`build_qp`](Self::build_qp) (with `qbe`/`qbi` possibly
     /// replaced for a second-order correction), warm-started from the working set.
-    fn solve_qp(&mut self) -> QpStatus {
+    /// Solves the QP of the current point and mode from the working set `active` or, with
+    /// `resolve`, from the last QP solve's factorisation ([`QpStart::Resolve`]: only the
+    /// constants `qbe`, `qbi` changed since).
+    fn solve_qp(&mut self, resolve: bool) -> QpStatus {
         let (n, me, mi) = (self.n, self.me, self.mi);
         let nq = self.nq();
         let (a_eq, a_ineq, hinv): (&[f64], &[f64], &[f64]) = if self.elastic {
@@ -1241,9 +1246,12 @@ impl SqpSolver {
             .options
             .time_budget_us
             .and_then(|us| self.t0.checked_add(std::time::Duration::from_micros(us)));
-        let status = self
-            .qp
-            .solve_with_deadline(&qp, QpStart::WorkingSet(&self.active), deadline);
+        let start = if resolve {
+            QpStart::Resolve
+        } else {
+            QpStart::WorkingSet(&self.active)
+        };
+        let status = self.qp.solve_with_deadline(&qp, start, deadline);
         self.qp_iters += self.qp.iterations();
         status
     }
@@ -1565,7 +1573,8 @@ impl SqpSolver {
         {
             return None;
         }
-        if self.solve_qp() != QpStatus::Optimal {
+        // Only the constants changed: the QP reuses the last solve's factorisation.
+        if self.solve_qp(true) != QpStatus::Optimal {
             return None;
         }
         self.psoc[..nq].copy_from_slice(self.qp.x());

@@ -247,6 +247,90 @@ fn warm_start_reproduces_solution_in_fewer_iterations() {
 }
 
 #[test]
+fn resolve_with_new_constants_equals_a_cold_solve() {
+    // A QP that differs from the last one only in b_E and b_I (a second-order correction)
+    // restarts from the last factorisation: the same solution as a cold solve of it, KKT to
+    // rounding; after a solve that did not end Optimal it is a Previous start.
+    let mut rng = Lcg::new(11);
+    let mut hot = QpSolver::new(40, 6, 20);
+    let mut cold = QpSolver::new(40, 6, 20);
+    let (mut hot_iterations, mut cold_iterations, mut optimal) = (0, 0, 0);
+    for trial in 0..30 {
+        let n = 6 + (rng.next_u64() % 35) as usize;
+        let me = (rng.next_u64() % 7) as usize;
+        let mi = (rng.next_u64() % 21) as usize;
+        let mut qp = random_qp(&mut rng, n, me.min(n - 1), mi);
+        assert_eq!(hot.solve(&qp.problem(), QpStart::Cold), QpStatus::Optimal);
+        for v in qp.b_eq.iter_mut().chain(qp.b_in.iter_mut()) {
+            *v += rng.range(-0.05, 0.05);
+        }
+        let status = hot.solve(&qp.problem(), QpStart::Resolve);
+        assert_eq!(
+            status,
+            cold.solve(&qp.problem(), QpStart::Cold),
+            "trial {trial}"
+        );
+        if status != QpStatus::Optimal {
+            continue;
+        }
+        optimal += 1;
+        hot_iterations += hot.iterations();
+        cold_iterations += cold.iterations();
+        let (st, fe, du, co) = qp_kkt_error(
+            &qp,
+            hot.x(),
+            hot.lambda_eq(),
+            hot.lambda_ineq(),
+            hot.lambda_lower(),
+            hot.lambda_upper(),
+        );
+        assert!(
+            st < 1e-9 && fe < 1e-9 && du <= 0.0 && co < 1e-9,
+            "trial {trial}: {st} {fe} {du} {co}"
+        );
+        for i in 0..n {
+            assert!(
+                (hot.x()[i] - cold.x()[i]).abs() < 1e-8,
+                "trial {trial}: x[{i}] {} against {}",
+                hot.x()[i],
+                cold.x()[i]
+            );
+        }
+        assert!((hot.objective() - cold.objective()).abs() < 1e-8 * (1.0 + cold.objective().abs()));
+    }
+    assert!(optimal >= 20, "{optimal} of 30 optimal");
+    assert!(
+        2 * hot_iterations < cold_iterations,
+        "{hot_iterations} against {cold_iterations}"
+    );
+    // After an infeasible solve the factorisation is not reused.
+    let qp = random_qp(&mut rng, 4, 0, 0);
+    let (lb, ub) = (vec![1.0, -INF, -INF, -INF], vec![INF; 4]);
+    let a = [1.0, 0.0, 0.0, 0.0];
+    let bad = QpProblem {
+        a_ineq: &a,
+        b_ineq: &[2.0],
+        lb: &lb,
+        ub: &ub,
+        ..qp.problem()
+    };
+    let ub_bad = [1.5, INF, INF, INF];
+    let bad = QpProblem { ub: &ub_bad, ..bad };
+    let mut s = QpSolver::new(4, 0, 1);
+    assert_eq!(s.solve(&bad, QpStart::Cold), QpStatus::Infeasible);
+    let good = QpProblem {
+        b_ineq: &[1.2],
+        ..bad
+    };
+    assert_eq!(s.solve(&good, QpStart::Resolve), QpStatus::Optimal);
+    assert!(
+        s.x()[0] >= 1.2 - 1e-12 && s.x()[0] <= 1.5 + 1e-12,
+        "{:?}",
+        s.x()
+    );
+}
+
+#[test]
 fn arbitrary_working_sets_are_repaired() {
     // A warm start with wrong constraints (negative multipliers) still ends optimal.
     let mut rng = Lcg::new(7);
