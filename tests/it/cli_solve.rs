@@ -43,47 +43,9 @@ fn every_shipped_posture_scene_is_solved() {
     assert!(solved >= 7, "{solved} posture scenes");
 }
 
-#[test]
-fn standing_knees_do_not_lock_on_their_limit() {
-    // Random scene P0228 of `mannequin bench export-nlp --random 500 --seed 1`: both heels
-    // pinned with balance, both palms on targets. Started from the standing posture, the knees
-    // sit on their extension limit, where the discomfort penalty is at its flat maximum (about
-    // 1 each): the solve once stopped there at 2.066. IPOPT (CasADi 3.8.2, exact Hessian,
-    // `bench/compare_nlp.py`) from the same start reaches 0.130718, the knees bent.
-    let dir = std::env::temp_dir().join(format!("mannequin-knees-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("dir");
-    let path = dir.join("knees.json");
-    std::fs::write(
-        &path,
-        r#"{"anthropometry": {"preset": "P95M"}, "frozen": ["hands"],
-            "objectives": {"discomfort": 1.0, "joint_displacement": 1.0},
-            "stance": {"balance": true},
-            "targets": [{"pin": true, "point": "l_heel"}, {"pin": true, "point": "r_heel"},
-              {"point": "r_palm", "target": [-0.19824480504272726, -0.20630445961686775, 0.9166281906075332]},
-              {"point": "l_palm", "target": [-0.05678768672786577, 0.6800592935616695, 1.0768418397767212]}]}"#,
-    )
-    .expect("scene");
-    let out = mannequin(&["solve", path.to_str().expect("utf8"), "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    assert_eq!(v["status"], "Converged");
-    let f = v["objective"].as_f64().expect("objective");
-    assert!(
-        f <= 0.130718 * (1.0 + 1e-5) + 1e-5,
-        "objective {f}, IPOPT's 0.130718"
-    );
-    for knee in ["r_knee_flexion", "l_knee_flexion"] {
-        let q = v["posture"][knee].as_f64().expect(knee);
-        assert!(q > 0.02, "{knee} {q}: on its limit");
-    }
-}
-
-/// The objective of the cold solve of `scene` (JSON text) by `mannequin solve`, converged.
-fn cold_objective(name: &str, scene: &str) -> f64 {
+/// The JSON report of the cold solve of `scene` (JSON text) by `mannequin solve`, which must
+/// converge; the scene is written to a directory of its own, named after `name`.
+fn cold_solve(name: &str, scene: &str) -> serde_json::Value {
     let dir = std::env::temp_dir().join(format!("mannequin-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
     let path = dir.join("scene.json");
@@ -96,7 +58,34 @@ fn cold_objective(name: &str, scene: &str) -> f64 {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(v["status"], "Converged", "{name}");
-    v["objective"].as_f64().expect("objective")
+    v
+}
+
+#[test]
+fn standing_knees_do_not_lock_on_their_limit() {
+    // Random scene P0228 of `mannequin bench export-nlp --random 500 --seed 1`: both heels
+    // pinned with balance, both palms on targets. Started from the standing posture, the knees
+    // sit on their extension limit, where the discomfort penalty is at its flat maximum (about
+    // 1 each): the solve once stopped there at 2.066. IPOPT (CasADi 3.8.2, exact Hessian,
+    // `bench/compare_nlp.py`) from the same start reaches 0.130718, the knees bent.
+    let v = cold_solve(
+        "knees",
+        r#"{"anthropometry": {"preset": "P95M"}, "frozen": ["hands"],
+            "objectives": {"discomfort": 1.0, "joint_displacement": 1.0},
+            "stance": {"balance": true},
+            "targets": [{"pin": true, "point": "l_heel"}, {"pin": true, "point": "r_heel"},
+              {"point": "r_palm", "target": [-0.19824480504272726, -0.20630445961686775, 0.9166281906075332]},
+              {"point": "l_palm", "target": [-0.05678768672786577, 0.6800592935616695, 1.0768418397767212]}]}"#,
+    );
+    let f = v["objective"].as_f64().expect("objective");
+    assert!(
+        f <= 0.130718 * (1.0 + 1e-5) + 1e-5,
+        "objective {f}, IPOPT's 0.130718"
+    );
+    for knee in ["r_knee_flexion", "l_knee_flexion"] {
+        let q = v["posture"][knee].as_f64().expect(knee);
+        assert!(q > 0.02, "{knee} {q}: on its limit");
+    }
 }
 
 #[test]
@@ -106,7 +95,7 @@ fn a_hand_turned_far_from_its_direction_reaches_ipopts_optimum() {
     // the sine's components the linearised constraints were inconsistent at the start, and the
     // solve, after an elastic phase, stopped at 2.78. IPOPT (CasADi 3.8.2, exact Hessian,
     // `bench/compare_nlp.py`) from the same start reaches 0.139043.
-    let f = cold_objective(
+    let f = cold_solve(
         "axis",
         r#"{"anthropometry": {"preset": "P5F"}, "frozen": ["hands"],
             "objectives": {"discomfort": 1.0, "joint_displacement": 1.0},
@@ -116,7 +105,9 @@ fn a_hand_turned_far_from_its_direction_reaches_ipopts_optimum() {
             "stance": {"balance": false},
             "targets": [{"pin": true, "point": "l_heel"}, {"pin": true, "point": "r_heel"},
               {"point": "r_palm", "target": [0.39568061901705837, -0.22627528329374766, 0.8921065492021977]}]}"#,
-    );
+    )["objective"]
+        .as_f64()
+        .expect("objective");
     assert!(
         f <= 0.139043 * (1.0 + 1e-5) + 1e-5,
         "objective {f}, IPOPT's 0.139043"
@@ -131,7 +122,7 @@ fn huge_first_multipliers_do_not_lead_to_a_worse_optimum() {
     // that large the line search accepted any rise of the objective for a fall of the
     // violation for some 30 iterations, and the solve ended at 0.485576. IPOPT (CasADi 3.8.2,
     // exact Hessian, `bench/compare_nlp.py`) from the same start reaches 0.290812.
-    let f = cold_objective(
+    let f = cold_solve(
         "penalty",
         r#"{"anthropometry": {"preset": "P5F"}, "frozen": ["hands"],
             "objectives": {"discomfort": 1.0, "joint_displacement": 1.0},
@@ -140,7 +131,9 @@ fn huge_first_multipliers_do_not_lead_to_a_worse_optimum() {
             "targets": [{"pin": true, "point": "l_heel"}, {"pin": true, "point": "r_heel"},
               {"point": "r_palm", "target": [-0.13109677166694828, -0.36890925503178085, 0.8376924667573882]},
               {"point": "l_palm", "target": [0.43041558530567503, 0.27774659546707486, 1.0644169365481742]}]}"#,
-    );
+    )["objective"]
+        .as_f64()
+        .expect("objective");
     assert!(
         f <= 0.290812 * (1.0 + 1e-5) + 1e-5,
         "objective {f}, IPOPT's 0.290812"

@@ -641,24 +641,37 @@ fn the_elastic_iterations_are_bounded() {
     assert_eq!(ok.status, SqpStatus::Converged, "{ok:?}");
 }
 
-#[test]
-fn inconsistent_inequalities_are_unreachable() {
-    // x0 + x1 >= 3 and x0 + x1 <= 1: the closest points minimise the sum of violations (= 2).
-    let mut p = Closure::new(
+/// `min 0.5 |x|^2` on `[-5, 5]^2` with the inconsistent pair `x0 + x1 >= 3`, `x0 + x1 <= 1`,
+/// then `m - 2` inequalities `x0 + t_k x1 >= -8` that hold with room to spare wherever
+/// `|x| <= 5` (`|t_k| < 0.6`).
+fn inconsistent_pair(m: usize) -> Closure<impl FnMut(&[f64], Out<'_>)> {
+    Closure::new(
         2,
         0,
-        2,
+        m,
         vec![-5.0; 2],
         vec![5.0; 2],
-        |x: &[f64], (f, g, _, _, ci, ji): Out<'_>| {
+        move |x: &[f64], (f, g, _, _, ci, ji): Out<'_>| {
             *f = 0.5 * (x[0] * x[0] + x[1] * x[1]);
             g[0] = x[0];
             g[1] = x[1];
             ci[0] = x[0] + x[1] - 3.0;
             ci[1] = 1.0 - x[0] - x[1];
-            ji.copy_from_slice(&[1.0, 1.0, -1.0, -1.0]);
+            ji[..4].copy_from_slice(&[1.0, 1.0, -1.0, -1.0]);
+            for k in 2..m {
+                let t = (k as f64 - 17.0) / 30.0;
+                ci[k] = x[0] + t * x[1] + 8.0;
+                ji[2 * k] = 1.0;
+                ji[2 * k + 1] = t;
+            }
         },
-    );
+    )
+}
+
+#[test]
+fn inconsistent_inequalities_are_unreachable() {
+    // x0 + x1 >= 3 and x0 + x1 <= 1: the closest points minimise the sum of violations (= 2).
+    let mut p = inconsistent_pair(2);
     let mut solver = SqpSolver::for_problem(&p, SqpOptions::default());
     let mut x = vec![0.0, 0.0];
     let r = solver.solve(&mut p, &mut x, SqpStart::Cold);
@@ -680,28 +693,7 @@ fn the_elastic_qp_starts_with_its_slacks_at_zero() {
     // the dual method drops the two that must grow instead of adding thirty-odd bounds one
     // per iteration: the whole solve takes fewer QP iterations than there are slacks.
     const M: usize = 32;
-    let mut p = Closure::new(
-        2,
-        0,
-        M,
-        vec![-5.0; 2],
-        vec![5.0; 2],
-        |x: &[f64], (f, g, _, _, ci, ji): Out<'_>| {
-            *f = 0.5 * (x[0] * x[0] + x[1] * x[1]);
-            g[0] = x[0];
-            g[1] = x[1];
-            ci[0] = x[0] + x[1] - 3.0;
-            ci[1] = 1.0 - x[0] - x[1];
-            ji[..4].copy_from_slice(&[1.0, 1.0, -1.0, -1.0]);
-            for k in 2..M {
-                // x0 + t_k x1 >= -8: true wherever |x| <= 5 and |t_k| < 0.6.
-                let t = (k as f64 - 17.0) / 30.0;
-                ci[k] = x[0] + t * x[1] + 8.0;
-                ji[2 * k] = 1.0;
-                ji[2 * k + 1] = t;
-            }
-        },
-    );
+    let mut p = inconsistent_pair(M);
     let mut solver = SqpSolver::for_problem(&p, SqpOptions::default());
     let mut x = vec![0.0, 0.0];
     let r = solver.solve(&mut p, &mut x, SqpStart::Cold);
