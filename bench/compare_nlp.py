@@ -928,12 +928,20 @@ def print_batch(rows: list[dict]) -> dict:
         "ipopt_infeasible": sum(not feasible(r["ipopt_max_violation"]) for r in compared),
         "ipopt_not_converged": sum(not r["ipopt_success"] for r in compared),
         "ours_better": sum(r["gap"] < -WORSE_TOL for r in compared),
-        "max_gap": max((r["gap"] for r in compared), default=None),
-        "median_ms_ours": statistics.median([r["ours_ms"] for r in compared]) if compared else None,
-        "median_ms_ipopt": statistics.median([r["ipopt_ms"] for r in compared]) if compared else None,
-        "median_iterations_ours": statistics.median([r["ours_iterations"] or 0 for r in compared]) if compared else None,
-        "median_iterations_ipopt": statistics.median([r["ipopt_iterations"] for r in compared]) if compared else None,
     }
+    if compared:
+        # Only with scenes compared: the JSON never carries null for a number.
+        ours_ms = [r["ours_ms"] for r in compared]
+        ipopt_ms = [r["ipopt_ms"] for r in compared]
+        summary.update({
+            "max_gap": max(r["gap"] for r in compared),
+            "median_ms_ours": statistics.median(ours_ms),
+            "median_ms_ipopt": statistics.median(ipopt_ms),
+            "p99_ms_ours": percentile(ours_ms, 99),
+            "p99_ms_ipopt": percentile(ipopt_ms, 99),
+            "median_iterations_ours": statistics.median([r["ours_iterations"] or 0 for r in compared]),
+            "median_iterations_ipopt": statistics.median([r["ipopt_iterations"] for r in compared]),
+        })
     print()
     print(f"gap = (f_ours - f_IPOPT) / (1 + |f_IPOPT|); worse: gap > {WORSE_TOL:g}; "
           f"feasible: max violation <= {FEASIBILITY_TOL:g}")
@@ -948,8 +956,17 @@ def print_batch(rows: list[dict]) -> dict:
               f"IPOPT {summary['median_iterations_ipopt']}")
         print(f"infeasible: ours {summary['ours_infeasible']}, IPOPT {summary['ipopt_infeasible']}; "
               f"IPOPT not converged {summary['ipopt_not_converged']}")
-        print(f"median ms: ours {summary['median_ms_ours']:.2f}, IPOPT {summary['median_ms_ipopt']:.2f}")
+        print(f"median ms: ours {summary['median_ms_ours']:.2f}, IPOPT {summary['median_ms_ipopt']:.2f}; "
+              f"p99 ms: ours {summary['p99_ms_ours']:.2f}, IPOPT {summary['p99_ms_ipopt']:.2f}")
     return summary
+
+
+def percentile(values: list[float], p: float) -> float:
+    """The p-th percentile by the nearest-rank method: the smallest value with at least p %
+    of the values at or below it."""
+    v = sorted(values)
+    k = max(1, -(-len(v) * p // 100))        # ceil(n p / 100), at least 1
+    return v[int(k) - 1]
 
 
 def run_batch(paths: list[Path], runs: int, json_out: Path | None) -> int:
