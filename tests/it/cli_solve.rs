@@ -62,6 +62,23 @@ fn cold_solve(name: &str, scene: &str) -> serde_json::Value {
 }
 
 #[test]
+fn reach_one_hand_takes_no_more_iterations_than_ipopt() {
+    // IPOPT (CasADi 3.8.2, exact Hessian, `bench/compare_nlp.py` on `mannequin bench
+    // export-nlp --scene assets/scenes/reach-one-hand.json`) reaches 0.0936669794 in 15
+    // iterations from the scene's start. The quasi-Newton matrix alone took 34; with the
+    // joint-range walls' curvature known exactly at each iterate it takes 13.
+    let text = std::fs::read_to_string(scene("reach-one-hand.json")).expect("scene");
+    let v = cold_solve("reach-iterations", &text);
+    let f = v["objective"].as_f64().expect("objective");
+    assert!(
+        f <= 0.0936669794 * (1.0 + 1e-5) + 1e-5,
+        "objective {f}, IPOPT's 0.0936669794"
+    );
+    let iterations = v["iterations"].as_u64().expect("iterations");
+    assert!(iterations <= 15, "{iterations} iterations, IPOPT's 15");
+}
+
+#[test]
 fn standing_knees_do_not_lock_on_their_limit() {
     // Random scene P0228 of `mannequin bench export-nlp --random 500 --seed 1`: both heels
     // pinned with balance, both palms on targets. Started from the standing posture, the knees

@@ -25,7 +25,10 @@
 //!   first step by `|y| / |s|` (a safer variant of N&W eq. 6.20 for non-convex
 //!   Lagrangians), with a floor on its eigenvalues ([`SqpOptions::hessian_floor`]). `B s`,
 //!   needed by the damping, comes for free from the QP's stationarity condition
-//!   `B p = -∇f + A^T λ`.
+//!   `B p = -∇f + A^T λ`. A problem that knows the diagonal curvature of part of its
+//!   objective ([`NlpProblem::known_curvature`]) gets a structured matrix: the known part at
+//!   the new point enters `B` before each update (`O(n^2)` per entry that changed), the update
+//!   learns the rest.
 //! - **Globalisation**: backtracking (Armijo) line search on the weighted l1 exact penalty
 //!   `φ(x) = f(x) + Σ_i μ_i |c_E,i(x)| + Σ_j μ_j max(0, -c_I,j(x))`, one weight per
 //!   constraint updated by Powell's rule `μ_i = max(m |λ_i|, (μ_i + m |λ_i|) / 2)` (as in
@@ -146,6 +149,23 @@ pub trait NlpProblem {
         let _ = (x, h);
         false
     }
+
+    /// Optionally supplies the curvature of the part of the objective that is known exactly
+    /// and is diagonal (separable terms such as a joint-range penalty): adds it at `x` to
+    /// `diag` (length `n`, arriving zeroed; each entry finite and `>= 0`). When it does
+    /// (returns `true`), the Hessian approximation is structured, `B_k = A_k + diag(d(x_k))`
+    /// with a quasi-Newton matrix `A_k` that is never formed: before each update the change
+    /// `d(x_{k+1}) - d(x_k)` is added to `B` (a rank-one correction of `B^{-1}` per entry that
+    /// changed), then the damped BFGS update makes `B_{k+1} s = y` (the structured secant
+    /// method of Dennis, Martínez & Tapia, JOTA 61, 1989, with the exact part at the new
+    /// point). Curvature that appears within a step, such as a joint entering the wall of a
+    /// limit penalty, is then in the next step's model in every direction, not only along the
+    /// last step. Called once per iterate; returning `false` turns the structure off for the
+    /// rest of the solve. Default `false`.
+    fn known_curvature(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
+        let _ = (x, diag);
+        false
+    }
 }
 
 /// Why [`SqpSolver::solve`] stopped.
@@ -184,6 +204,12 @@ pub enum SqpStart {
     /// As [`SqpStart::Warm`] and also keep the quasi-Newton Hessian approximation.
     WarmWithHessian,
 }
+
+/// Changes of the known curvature ([`NlpProblem::known_curvature`]) smaller than this
+/// fraction of `B`'s curvature along the variable (`|δ| (B^{-1})_ii`) are not applied: each
+/// costs `O(n^2)`, and a joint far inside its range changes its wall's curvature by amounts
+/// that do not move a step.
+const SHIFT_NEGLIGIBLE: f64 = 1e-3;
 
 /// Options of [`SqpSolver`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -437,6 +463,11 @@ pub struct SqpSolver {
     /// Mean diagonal of the initial Hessian (scale for `hessian_floor`).
     hess_scale: f64,
     hess_valid: bool,
+    /// Whether `B = A + diag(kd)` is structured ([`NlpProblem::known_curvature`]); `kd` is
+    /// the known curvature that `B` holds, `kd_new` the problem's at the next point.
+    structured: bool,
+    kd: Vec<f64>,
+    kd_new: Vec<f64>,
     qp: QpSolver,
     qg: Vec<f64>,
     qae: Vec<f64>,
@@ -552,6 +583,9 @@ impl SqpSolver {
             needs_scaling: true,
             hess_scale: 1.0,
             hess_valid: false,
+            structured: false,
+            kd: vec![0.0; n],
+            kd_new: vec![0.0; n],
             qp: QpSolver::with_options(nel, me, mi, options.qp),
             qg: vec![0.0; nel],
             qae: vec![0.0; me * nel],
@@ -800,6 +834,14 @@ impl SqpSolver {
             };
         }
         std::mem::swap(&mut self.cur, &mut self.trial);
+        if self.hess_valid && self.structured {
+            // B kept from the last solve: its known curvature moves to the new start's.
+            if self.known_curvature_at_x(problem) {
+                self.shift_known_curvature(false);
+            } else {
+                self.hess_valid = false;
+            }
+        }
         if !self.hess_valid {
             self.reset_hessian(problem);
         }
@@ -1093,6 +1135,7 @@ impl SqpSolver {
                     // less curved along some combination than its diagonal says).
                     self.hess_scale = 1.0 / max_inv;
                     self.needs_scaling = false;
+                    self.structured = false;
                     self.hess_fresh = true;
                     self.hess_valid = true;
                     return;
@@ -1100,19 +1143,85 @@ impl SqpSolver {
             }
         }
         self.hinv.fill(0.0);
-        let ok = problem.initial_hessian_diagonal(&self.x, &mut self.diag)
+        let mut ok = problem.initial_hessian_diagonal(&self.x, &mut self.diag)
             && self.diag.iter().all(|d| d.is_finite() && *d > 0.0);
-        for i in 0..n {
-            self.hinv[i * n + i] = if ok { 1.0 / self.diag[i] } else { 1.0 };
+        // Structured (without an initial diagonal, the known curvature is the first matrix).
+        self.structured = self.known_curvature_at_x(problem);
+        if self.structured && !ok {
+            let mean = self.kd_new.iter().sum::<f64>() / n.max(1) as f64;
+            if positive_finite(mean) {
+                self.diag.copy_from_slice(&self.kd_new);
+                ok = true;
+            } else {
+                self.structured = false;
+            }
         }
         self.hess_scale = if ok && n > 0 {
             self.diag.iter().sum::<f64>() / n as f64
         } else {
             1.0
         };
+        if self.structured {
+            // The first matrix is the initial diagonal, which holds the known curvature up
+            // to its own value: the rest (a joint that starts inside the wall of a limit
+            // penalty) enters with the first update. With the whole known curvature in the
+            // first matrix the first steps were short and held such joints in their walls:
+            // 12 of 500 random postures ended in worse optima than IPOPT's instead of 6.
+            for i in 0..n {
+                self.kd[i] = self.kd_new[i].min(self.diag[i]);
+            }
+        }
+        for i in 0..n {
+            self.hinv[i * n + i] = if ok { 1.0 / self.diag[i] } else { 1.0 };
+        }
         self.needs_scaling = !ok;
         self.hess_fresh = true;
         self.hess_valid = true;
+    }
+
+    /// The problem's known curvature at `x` into `kd_new`; whether it supplied it (finite,
+    /// `>= 0`).
+    fn known_curvature_at_x<P: NlpProblem + ?Sized>(&mut self, problem: &mut P) -> bool {
+        self.kd_new.fill(0.0);
+        problem.known_curvature(&self.x, &mut self.kd_new)
+            && self.kd_new.iter().all(|d| d.is_finite() && *d >= 0.0)
+    }
+
+    /// Moves the known curvature that `B` holds from `kd` to `kd_new`: for each entry that
+    /// changed, `B += δ e_i e_i^T`, i.e. `B^{-1} -= δ (B^{-1} e_i)(B^{-1} e_i)^T / (1 + δ
+    /// B^{-1}_ii)` (Sherman-Morrison), `O(n^2)` each. An entry whose change would move
+    /// `δ B^{-1}_ii` by at most [`SHIFT_NEGLIGIBLE`] is left (`kd` keeps what `B` holds), and a
+    /// decrease is limited so that `B` keeps at least a tenth of its curvature along `e_i`. With `update_bs`, adds `δ_i s_i`
+    /// to `bp` (which becomes `B s` for the new matrix).
+    fn shift_known_curvature(&mut self, update_bs: bool) {
+        let n = self.n;
+        for i in 0..n {
+            let mut delta = self.kd_new[i] - self.kd[i];
+            if delta == 0.0 {
+                continue;
+            }
+            let hii = self.hinv[i * n + i];
+            if !positive_finite(hii) || (delta * hii).abs() <= SHIFT_NEGLIGIBLE {
+                continue;
+            }
+            // 1 + δ h_ii >= 0.1: B's curvature along e_i, 1 / h_ii, falls at most tenfold.
+            if 1.0 + delta * hii < 0.1 {
+                delta = -0.9 / hii;
+            }
+            let c = delta / (1.0 + delta * hii);
+            self.hr[..n].copy_from_slice(&self.hinv[i * n..i * n + n]);
+            let h = &self.hr[..n];
+            for (row, &hk) in self.hinv.chunks_exact_mut(n).zip(h) {
+                let a = c * hk;
+                if a != 0.0 {
+                    axpy(-a, h, row);
+                }
+            }
+            self.kd[i] += delta;
+            if update_bs {
+                self.bp[i] += delta * self.svec[i];
+            }
+        }
     }
 
     fn enter_elastic(&mut self) {
@@ -1642,6 +1751,14 @@ impl SqpSolver {
         let ss = dot(&self.svec, &self.svec);
         if !positive_finite(ss) {
             return;
+        }
+        if self.structured {
+            // B~ = B + diag(d(x_{k+1}) - kd), and bp = B~ s; then the update below.
+            if self.known_curvature_at_x(problem) {
+                self.shift_known_curvature(true);
+            } else {
+                self.structured = false;
+            }
         }
         let sy = dot(&self.svec, &self.y);
         let mut sbs = dot(&self.svec, &self.bp);

@@ -26,6 +26,8 @@ pub struct ReducedPosture {
     /// The full posture; inactive DOF hold their fixed or separable-optimal value.
     q: Vec<f64>,
     grad: Vec<f64>,
+    /// Scratch of [`NlpProblem::known_curvature`] (length `nv`).
+    curv_diag: Vec<f64>,
     jac_eq: Vec<f64>,
     jac_ineq: Vec<f64>,
     lb: Vec<f64>,
@@ -48,6 +50,7 @@ impl ReducedPosture {
             active: Vec::with_capacity(n),
             q,
             grad: vec![0.0; n],
+            curv_diag: vec![0.0; n],
             jac_eq: Vec::new(),
             jac_ineq: Vec::new(),
             lb: vec![0.0; n],
@@ -380,6 +383,19 @@ impl NlpProblem for ReducedPosture {
         }
         for (w, o) in w_ineq.iter_mut().zip(ineq) {
             *w = weight(o);
+        }
+        true
+    }
+
+    fn known_curvature(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
+        // The joint displacement and discomfort of each variable (their walls near the joint
+        // limits change curvature by orders of magnitude within a tenth of the range).
+        self.set_variables(x);
+        self.curv_diag.fill(0.0);
+        self.problem
+            .separable_curvature(&self.q, &mut self.curv_diag);
+        for (d, &i) in diag.iter_mut().zip(&self.active) {
+            *d = self.curv_diag[i];
         }
         true
     }

@@ -56,6 +56,63 @@ pub fn limit_penalty(x: f64) -> (f64, f64) {
     (p99 * base, 100.0 * p99 * 0.5 * c * 5.0)
 }
 
+/// [`limit_penalty`] with its second derivative: `(Q, dQ/dx, d²Q/dx²)`, zero on
+/// [`PENALTY_NEGLIGIBLE`] (where `|d²Q/dx²| < 1e-24`).
+#[inline]
+pub fn limit_penalty_d2(x: f64) -> (f64, f64, f64) {
+    if x >= PENALTY_NEGLIGIBLE.0 && x <= PENALTY_NEGLIGIBLE.1 {
+        return (0.0, 0.0, 0.0);
+    }
+    let a = 5.0 * x + 1.571;
+    let (s, c) = skeleton::fastmath::sin_cos(a);
+    // Q = b^100 with b = (sin a + 1) / 2, b' = 2.5 cos a, b'' = -12.5 sin a.
+    let base = 0.5 * s + 0.5;
+    let (d1, d2) = (2.5 * c, -12.5 * s);
+    let p98 = base.powi(98);
+    let p99 = p98 * base;
+    (
+        p99 * base,
+        100.0 * p99 * d1,
+        100.0 * (99.0 * p98 * d1 * d1 + p99 * d2),
+    )
+}
+
+/// The curvature of the separable part of the posture objectives, `scale_jd` times the joint
+/// displacement plus `scale_dc` times the discomfort ([`joint_displacement`] with
+/// `jd_weights`, [`discomfort`] with `gamma`): adds the convex part of its diagonal Hessian,
+/// `max(0, d²f/dq_i²)`, to `diag`. The quasi-Newton solvers take this curvature as known and
+/// learn only the rest: the walls of the discomfort change their curvature by orders of
+/// magnitude within a tenth of a joint's range, faster than an update can follow.
+pub fn separable_curvature(
+    model: &Model,
+    q: &[f64],
+    jd_weights: &[f64],
+    scale_jd: f64,
+    gamma: &[f64],
+    scale_dc: f64,
+    diag: &mut [f64],
+) {
+    let n = model.nv().min(q.len()).min(diag.len());
+    for i in 0..n {
+        let range = model.upper[i] - model.lower[i];
+        if range <= 0.0 {
+            continue;
+        }
+        let rr = range * range;
+        let wj = jd_weights.get(i).copied().unwrap_or(0.0);
+        if wj != 0.0 {
+            diag[i] += scale_jd * 2.0 * wj / rr;
+        }
+        let g = gamma.get(i).copied().unwrap_or(0.0);
+        if g != 0.0 {
+            let (_, _, ddu) = limit_penalty_d2((model.upper[i] - q[i]) / range);
+            let (_, _, ddl) = limit_penalty_d2((q[i] - model.lower[i]) / range);
+            let h = 2.0 * g / (rr * DISCOMFORT_G) + (ddu + ddl) / rr;
+            diag[i] += scale_dc * h.max(0.0);
+        }
+    }
+}
+
 /// The interval of `x` where [`limit_penalty`] is below `1e-30` (with slope below `1e-27`) and
 /// is taken as zero: `sin(5 x + 1.571) < 2.3e-3` from `x = 0.3137` to `0.9429`, with a margin.
 pub const PENALTY_NEGLIGIBLE: (f64, f64) = (0.315, 0.94);

@@ -1318,6 +1318,34 @@ impl PostureProblem {
     }
 }
 
+impl PostureProblem {
+    /// The curvature of the separable part of the objective at `q` (length `nv`), the
+    /// weighted joint displacement and discomfort with the weights
+    /// [`PostureProblem::evaluate`] uses ([`measures::separable_curvature`]): adds it to
+    /// `diag` (length `nv`).
+    pub fn separable_curvature(&self, q: &[f64], diag: &mut [f64]) {
+        let dof_weights = match &self.held {
+            Some(h) if h.applies(&self.dof_weights, q) => &h.weights[..],
+            _ => &self.dof_weights[..],
+        };
+        let w = &self.weights;
+        let dc = if w.discomfort != 0.0 {
+            w.discomfort
+        } else {
+            0.0
+        };
+        measures::separable_curvature(
+            &self.model,
+            q,
+            dof_weights,
+            w.joint_displacement,
+            dof_weights,
+            dc,
+            diag,
+        );
+    }
+}
+
 /// DOF held at fixed values whose separable measure terms are recorded once (see
 /// [`PostureProblem::hold_constant`]).
 #[derive(Debug, Clone)]

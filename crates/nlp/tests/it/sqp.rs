@@ -1128,3 +1128,99 @@ fn progress_callback_can_cancel_with_the_best_iterate() {
     assert_eq!(r.iterations, 0);
     assert_eq!(x, x0);
 }
+
+/// The planar [`Arm`] with a steep separable wall `(q_i / L)^20` near each joint limit added to
+/// its objective, with or without telling the solver the walls' curvature
+/// ([`NlpProblem::known_curvature`]).
+struct WalledArm {
+    arm: Arm,
+    known: bool,
+}
+
+const WALL_POWER: i32 = 20;
+
+impl NlpProblem for WalledArm {
+    fn dims(&self) -> (usize, usize, usize) {
+        self.arm.dims()
+    }
+    fn bounds(&self, lb: &mut [f64], ub: &mut [f64]) {
+        self.arm.bounds(lb, ub);
+    }
+    fn eval(
+        &mut self,
+        q: &[f64],
+        want_derivatives: bool,
+        f: &mut f64,
+        grad: &mut [f64],
+        c_eq: &mut [f64],
+        jac_eq: &mut [f64],
+        c_ineq: &mut [f64],
+        jac_ineq: &mut [f64],
+    ) {
+        self.arm
+            .eval(q, want_derivatives, f, grad, c_eq, jac_eq, c_ineq, jac_ineq);
+        let l = self.arm.limit;
+        for (i, &qi) in q.iter().enumerate() {
+            let u = qi / l;
+            *f += u.powi(WALL_POWER);
+            if want_derivatives {
+                grad[i] += WALL_POWER as f64 * u.powi(WALL_POWER - 1) / l;
+            }
+        }
+    }
+    fn initial_hessian_diagonal(&mut self, _x: &[f64], diag: &mut [f64]) -> bool {
+        // The curvature of 0.5 |q - q_N|^2.
+        diag.fill(1.0);
+        true
+    }
+    fn known_curvature(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
+        if !self.known {
+            return false;
+        }
+        let (l, p) = (self.arm.limit, WALL_POWER as f64);
+        for (d, &qi) in diag.iter_mut().zip(x) {
+            *d = 1.0 + p * (p - 1.0) * (qi / l).powi(WALL_POWER - 2) / (l * l);
+        }
+        true
+    }
+}
+
+#[test]
+fn known_curvature_of_the_walls_reaches_the_same_optimum_in_fewer_iterations() {
+    let n = 4;
+    let mut iterations = [0; 2];
+    let mut optima = Vec::new();
+    for (k, known) in [false, true].into_iter().enumerate() {
+        let mut arm = Arm::new(n);
+        // Close to the base: the arm curls up, its joints well into their walls.
+        arm.target = [0.6, 0.9];
+        let mut p = WalledArm { arm, known };
+        let mut solver = SqpSolver::for_problem(&p, tight());
+        let mut x = vec![0.0; n];
+        let r = solver.solve(&mut p, &mut x, SqpStart::Cold);
+        eprintln!("known {known}: {r:?}");
+        assert_eq!(r.status, SqpStatus::Converged, "{r:?}");
+        assert_kkt(&mut p, &solver, &x, 1e-7);
+        let wall = x.iter().map(|q| (q / 1.6).abs()).fold(0.0, f64::max);
+        assert!(wall > 0.8, "no joint in its wall: {wall}");
+        iterations[k] = r.iterations;
+        optima.push((r.objective, x));
+    }
+    let ((f0, x0), (f1, x1)) = (&optima[0], &optima[1]);
+    assert!((f0 - f1).abs() <= 1e-9 * (1.0 + f0.abs()), "{f0} vs {f1}");
+    for i in 0..n {
+        assert!(
+            (x0[i] - x1[i]).abs() <= 1e-5,
+            "q[{i}] {} vs {}",
+            x0[i],
+            x1[i]
+        );
+    }
+    // 12 against 17 when written; the same with the feature off.
+    assert!(
+        4 * iterations[1] <= 3 * iterations[0],
+        "iterations: {} with the known curvature, {} without",
+        iterations[1],
+        iterations[0]
+    );
+}

@@ -3,7 +3,7 @@
 use glam::DVec3;
 use optim::measures::{
     EyeRange, Gaze, VisionScratch, delta_potential_energy, discomfort, joint_displacement,
-    limit_penalty, vision,
+    limit_penalty, limit_penalty_d2, separable_curvature, vision,
 };
 use skeleton::com::potential_energy;
 use skeleton::kinematics::forward_kinematics;
@@ -49,6 +49,78 @@ fn limit_penalty_shape() {
         let fd = (limit_penalty(x + h).0 - limit_penalty(x - h).0) / (2.0 * h);
         assert!((fd - limit_penalty(x).1).abs() < 1e-5 * (1.0 + fd.abs()));
     }
+}
+
+#[test]
+fn limit_penalty_second_derivative_equals_central_differences() {
+    let h = 1e-6;
+    for x in [0.0, 0.01, 0.03, 0.05, 0.08, 0.12, 0.2, 0.3, 0.96, 1.0] {
+        let (q, d1, d2) = limit_penalty_d2(x);
+        let (q0, d10) = limit_penalty(x);
+        assert!(
+            (q - q0).abs() <= 1e-12 && (d1 - d10).abs() <= 1e-10,
+            "x {x}"
+        );
+        let fd = (limit_penalty(x + h).1 - limit_penalty(x - h).1) / (2.0 * h);
+        assert!(
+            (fd - d2).abs() <= 1e-5 * (1.0 + fd.abs()),
+            "x {x}: fd {fd} vs {d2}"
+        );
+    }
+    // Concave at the limit, where the penalty has its flat maximum; steeply convex a
+    // twentieth of the range inside.
+    assert!(limit_penalty_d2(0.0).2 < -1e3);
+    assert!(limit_penalty_d2(0.05).2 > 500.0);
+}
+
+#[test]
+fn separable_curvature_is_the_convex_part_of_the_diagonal_hessian() {
+    let m = human_p50m();
+    let mut rng = Lcg::new(3);
+    let w: Vec<f64> = (0..m.nv())
+        .map(|i| if i < 6 { 0.0 } else { rng.range(0.5, 2.0) })
+        .collect();
+    let (sj, sd) = (0.7, 1.3);
+    // The joint displacement's curvature is 2 w / R^2 everywhere; the discomfort's by
+    // differences of its gradient, which is checked against its values above.
+    let grad = |q: &[f64]| {
+        let mut g = vec![0.0; q.len()];
+        discomfort(&m, q, &w, sd, &mut g);
+        g
+    };
+    let mut q = posture(&m, &mut rng);
+    // Some joints inside their walls.
+    for i in (6..m.nv()).step_by(5) {
+        let r = m.upper[i] - m.lower[i];
+        q[i] = m.lower[i] + rng.range(0.02, 0.12) * r;
+    }
+    let mut diag = vec![0.0; m.nv()];
+    separable_curvature(&m, &q, &w, sj, &w, sd, &mut diag);
+    let mut walls = 0;
+    for i in 0..m.nv() {
+        let h = 1e-6 * (m.upper[i] - m.lower[i]).max(1e-3);
+        let mut qp = q.clone();
+        qp[i] += h;
+        let gp = grad(&qp)[i];
+        qp[i] -= 2.0 * h;
+        let gm = grad(&qp)[i];
+        let fd = (gp - gm) / (2.0 * h);
+        let r = m.upper[i] - m.lower[i];
+        let jd = if r > 0.0 {
+            2.0 * sj * w[i] / (r * r)
+        } else {
+            0.0
+        };
+        assert!(
+            (jd + fd.max(0.0) - diag[i]).abs() <= 1e-4 * (1.0 + fd.abs()),
+            "dof {i}: fd {fd} + {jd} vs {}",
+            diag[i]
+        );
+        if diag[i] > 10.0 {
+            walls += 1;
+        }
+    }
+    assert!(walls >= 5, "{walls} joints in their walls");
 }
 
 #[test]
