@@ -200,34 +200,63 @@ pub fn rnea(
     check_len("qd", qd, n)?;
     check_len("qdd", qdd, n)?;
     mark_active(model, data, loads);
-    let world = &data.world_from_joint;
+    forward_pass(model, data, qd, qdd);
+    subtract_loads(data, loads);
+    backward_pass(model, data, q, true, tau_out);
+    Ok(())
+}
+
+/// Forward pass of [`rnea`]: the velocity and acceleration of every active body and its
+/// inertial force and moment about the joint origin. Lengths have been checked.
+///
+/// The state of joint `i - 1` stays in registers for joint `i` when it is the parent (the
+/// usual case along a chain), instead of a round trip through the buffers.
+fn forward_pass(model: &Model, data: &mut Data, qd: &[f64], qdd: &[f64]) {
+    let n = model.nv();
+    // Slices of one length let the compiler drop the bounds checks on index `i`.
+    let (parents, kinds, mass, com, inertia) = (
+        &model.parents[..n],
+        &model.kinds[..n],
+        &model.mass_kg[..n],
+        &model.com_in_joint[..n],
+        &model.inertia_com_in_joint[..n],
+    );
+    let (qd, qdd) = (&qd[..n], &qdd[..n]);
+    let world = &data.world_from_joint[..n];
     let b = &mut data.dynamics;
-    // Forward pass: kinematics of every body and its inertial force and moment.
+    let active = &b.active[..n];
+    let w_out = &mut b.angular_velocity[..n];
+    let a_out = &mut b.angular_acceleration[..n];
+    let acc_out = &mut b.origin_acceleration[..n];
+    let force = &mut b.force[..n];
+    let moment = &mut b.moment[..n];
+    // (angular velocity, angular acceleration, origin acceleration, origin) of joint `i - 1`.
+    let mut prev = (DVec3::ZERO, DVec3::ZERO, -GRAVITY, DVec3::ZERO);
     for i in 0..n {
-        if !b.active[i] {
+        if !active[i] {
             // Nothing below moves mass or takes a load: the joint transmits nothing, and its
             // descendants are inactive too.
-            b.force[i] = DVec3::ZERO;
-            b.moment[i] = DVec3::ZERO;
+            force[i] = DVec3::ZERO;
+            moment[i] = DVec3::ZERO;
+            // Not the parent of joint `i + 1` in any use: that one is inactive too.
             continue;
         }
         let frame = &world[i];
         let rot = frame.matrix3;
         let z = rot.z_axis;
-        let p = model.parents[i];
+        let p = parents[i];
         let (w_p, a_p, acc_p, o_p) = if p == NO_PARENT {
             (DVec3::ZERO, DVec3::ZERO, -GRAVITY, DVec3::ZERO)
+        } else if p + 1 == i {
+            prev
+        } else if p < n {
+            (w_out[p], a_out[p], acc_out[p], world[p].translation)
         } else {
-            (
-                b.angular_velocity[p],
-                b.angular_acceleration[p],
-                b.origin_acceleration[p],
-                world[p].translation,
-            )
+            (DVec3::ZERO, DVec3::ZERO, -GRAVITY, DVec3::ZERO)
         };
         let r = frame.translation - o_p;
         let mut acc = acc_p + a_p.cross(r) + w_p.cross(w_p.cross(r));
-        let (w, a) = match model.kinds[i] {
+        let (w, a) = match kinds[i] {
             JointKind::Revolute => {
                 let wz = z * qd[i];
                 (w_p + wz, a_p + z * qdd[i] + w_p.cross(wz))
@@ -237,29 +266,27 @@ pub fn rnea(
                 (w_p, a_p)
             }
         };
-        b.angular_velocity[i] = w;
-        b.angular_acceleration[i] = a;
-        b.origin_acceleration[i] = acc;
-        let m = model.mass_kg[i];
+        w_out[i] = w;
+        a_out[i] = a;
+        acc_out[i] = acc;
+        prev = (w, a, acc, frame.translation);
+        let m = mass[i];
         if m == 0.0 {
-            b.force[i] = DVec3::ZERO;
-            b.moment[i] = DVec3::ZERO;
+            force[i] = DVec3::ZERO;
+            moment[i] = DVec3::ZERO;
             continue;
         }
         // Centre of mass relative to the joint origin, its acceleration, Newton and Euler.
-        let d = rot * model.com_in_joint[i];
+        let d = rot * com[i];
         let acc_c = acc + a.cross(d) + w.cross(w.cross(d));
         let f = acc_c * m;
-        let inertia = model.inertia_com_in_joint[i];
+        let inertia = inertia[i];
         let w_l = rot.transpose_mul_vec3(w);
         let a_l = rot.transpose_mul_vec3(a);
         let euler_l = inertia * a_l + w_l.cross(inertia * w_l);
-        b.force[i] = f;
-        b.moment[i] = rot * euler_l + d.cross(f);
+        force[i] = f;
+        moment[i] = rot * euler_l + d.cross(f);
     }
-    subtract_loads(data, loads);
-    backward_pass(model, data, q, true, tau_out);
-    Ok(())
 }
 
 /// Gravity torques `g(q)` (length `nv`, N·m or N): the torques that hold the posture against
@@ -304,16 +331,17 @@ pub fn static_torques(
 
 /// Marks the joints whose subtree carries mass or a load. Load joint indices have been checked.
 fn mark_active(model: &Model, data: &mut Data, loads: &[PointLoad]) {
-    let active = &mut data.dynamics.active;
+    let n = model.nv();
+    let (active, parents) = (&mut data.dynamics.active[..n], &model.parents[..n]);
     for (a, m) in active.iter_mut().zip(&model.mass_kg) {
         *a = *m != 0.0;
     }
     for load in loads {
         active[load.joint] = true;
     }
-    for i in (0..model.nv()).rev() {
-        let p = model.parents[i];
-        if active[i] && p != NO_PARENT {
+    for i in (0..n).rev() {
+        let p = parents[i];
+        if active[i] && p < n {
             active[p] = true;
         }
     }
@@ -353,32 +381,57 @@ fn subtract_loads(data: &mut Data, loads: &[PointLoad]) {
 /// the joint axes; adds `K (q - q_N)` when `stiffness` is set. Inactive joints transmit nothing.
 /// Lengths have been checked.
 fn backward_pass(model: &Model, data: &mut Data, q: &[f64], stiffness: bool, tau_out: &mut [f64]) {
-    let world = &data.world_from_joint;
+    let n = model.nv();
+    // Slices of one length let the compiler drop the bounds checks on index `i`.
+    let (parents, kinds, k, neutral) = (
+        &model.parents[..n],
+        &model.kinds[..n],
+        &model.stiffness[..n],
+        &model.neutral[..n],
+    );
+    let (q, tau_out) = (&q[..n], &mut tau_out[..n]);
+    let world = &data.world_from_joint[..n];
     let b = &mut data.dynamics;
-    for i in (0..model.nv()).rev() {
+    let active = &b.active[..n];
+    let force = &mut b.force[..n];
+    let moment = &mut b.moment[..n];
+    // What joint `i + 1` hands to its parent `i` (the usual case along a chain), kept in
+    // registers rather than added into the buffers. Joint `i + 1` is the last of `i`'s
+    // children to be visited, so the sums are formed in the same order as through the buffers.
+    let mut carry = (DVec3::ZERO, DVec3::ZERO);
+    for i in (0..n).rev() {
         let passive = if stiffness {
-            model.stiffness[i] * (q[i] - model.neutral[i])
+            k[i] * (q[i] - neutral[i])
         } else {
             0.0
         };
-        if !b.active[i] {
+        let (carry_f, carry_m) = std::mem::replace(&mut carry, (DVec3::ZERO, DVec3::ZERO));
+        if !active[i] {
+            // Inactive joints transmit nothing, so nothing was carried to this one.
             tau_out[i] = passive;
             continue;
         }
-        let f = b.force[i];
-        let moment = b.moment[i];
+        let f = force[i] + carry_f;
+        let moment_i = moment[i] + carry_m;
+        force[i] = f;
+        moment[i] = moment_i;
         let frame = &world[i];
         let z = frame.matrix3.z_axis;
         tau_out[i] = passive
-            + match model.kinds[i] {
-                JointKind::Revolute => z.dot(moment),
+            + match kinds[i] {
+                JointKind::Revolute => z.dot(moment_i),
                 JointKind::Prismatic => z.dot(f),
             };
-        let p = model.parents[i];
-        if p != NO_PARENT {
+        let p = parents[i];
+        if p < n {
             let r = frame.translation - world[p].translation;
-            b.force[p] += f;
-            b.moment[p] += moment + r.cross(f);
+            let m = moment_i + r.cross(f);
+            if p + 1 == i {
+                carry = (f, m);
+            } else {
+                force[p] += f;
+                moment[p] += m;
+            }
         }
     }
 }
