@@ -86,17 +86,24 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
     );
     let (sin, cos, q) = (&data.joint_sin[..n], &data.joint_cos[..n], &q[..n]);
     let w = &mut data.world_from_joint[..n];
+    // The frame of joint `i - 1`, kept in registers for joint `i` when it is the parent (the
+    // usual case along a chain) instead of a round trip through `w`.
+    let mut prev = DAffine3::IDENTITY;
     for i in 0..n {
         let p = parents[i];
         let base = if p == NO_PARENT {
             fixed[i]
+        } else if p + 1 == i {
+            compose(&prev, &fixed[i], forms[i])
         } else {
             compose(&w[p], &fixed[i], forms[i])
         };
-        w[i] = match kinds[i] {
+        let frame = match kinds[i] {
             JointKind::Revolute => rotate_z(base, sin[i], cos[i]),
             JointKind::Prismatic => apply_joint_motion(base, JointKind::Prismatic, q[i]),
         };
+        w[i] = frame;
+        prev = frame;
     }
     Ok(())
 }
