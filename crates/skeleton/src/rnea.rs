@@ -235,15 +235,11 @@ fn forward_pass(model: &Model, data: &mut Data, qd: &[f64], qdd: &[f64]) {
     for i in 0..n {
         if !active[i] {
             // Nothing below moves mass or takes a load: the joint transmits nothing, and its
-            // descendants are inactive too.
-            force[i] = DVec3::ZERO;
-            moment[i] = DVec3::ZERO;
-            // Not the parent of joint `i + 1` in any use: that one is inactive too.
+            // descendants are inactive too (none is the child that uses `prev`).
             continue;
         }
         let frame = &world[i];
-        let rot = frame.matrix3;
-        let z = rot.z_axis;
+        let z = frame.matrix3.z_axis;
         let p = parents[i];
         let (w_p, a_p, acc_p, o_p) = if p == NO_PARENT {
             (DVec3::ZERO, DVec3::ZERO, -GRAVITY, DVec3::ZERO)
@@ -255,7 +251,13 @@ fn forward_pass(model: &Model, data: &mut Data, qd: &[f64], qdd: &[f64]) {
             (DVec3::ZERO, DVec3::ZERO, -GRAVITY, DVec3::ZERO)
         };
         let r = frame.translation - o_p;
-        let mut acc = acc_p + a_p.cross(r) + w_p.cross(w_p.cross(r));
+        // A joint at its parent's origin (the inner axes of a multi-axis joint): the terms in
+        // `r` are zeros and leave `acc_p` as it is.
+        let mut acc = if r == DVec3::ZERO {
+            acc_p
+        } else {
+            acc_p + a_p.cross(r) + w_p.cross(w_p.cross(r))
+        };
         let (w, a) = match kinds[i] {
             JointKind::Revolute => {
                 let wz = z * qd[i];
@@ -270,12 +272,18 @@ fn forward_pass(model: &Model, data: &mut Data, qd: &[f64], qdd: &[f64]) {
         a_out[i] = a;
         acc_out[i] = acc;
         prev = (w, a, acc, frame.translation);
+    }
+    // Newton and Euler for each body: independent of one another, so a loop of its own that
+    // the processor overlaps freely.
+    for i in 0..n {
         let m = mass[i];
-        if m == 0.0 {
+        if !active[i] || m == 0.0 {
             force[i] = DVec3::ZERO;
             moment[i] = DVec3::ZERO;
             continue;
         }
+        let rot = world[i].matrix3;
+        let (w, a, acc) = (w_out[i], a_out[i], acc_out[i]);
         // Centre of mass relative to the joint origin, its acceleration, Newton and Euler.
         let d = rot * com[i];
         let acc_c = acc + a.cross(d) + w.cross(w.cross(d));
@@ -283,9 +291,22 @@ fn forward_pass(model: &Model, data: &mut Data, qd: &[f64], qdd: &[f64]) {
         let inertia = inertia[i];
         let w_l = rot.transpose_mul_vec3(w);
         let a_l = rot.transpose_mul_vec3(a);
-        let euler_l = inertia * a_l + w_l.cross(inertia * w_l);
+        let euler_l = inertia_mul(&inertia, a_l) + w_l.cross(inertia_mul(&inertia, w_l));
         force[i] = f;
         moment[i] = rot * euler_l + d.cross(f);
+    }
+}
+
+/// `inertia * v`; for a diagonal inertia (principal axes along the joint frame's, most
+/// bodies) only the diagonal's products, which are the full product's values: the others are
+/// products by zero.
+#[inline(always)]
+fn inertia_mul(inertia: &DMat3, v: DVec3) -> DVec3 {
+    let (x, y, z) = (inertia.x_axis, inertia.y_axis, inertia.z_axis);
+    if x.y == 0.0 && x.z == 0.0 && y.x == 0.0 && y.z == 0.0 && z.x == 0.0 && z.y == 0.0 {
+        DVec3::new(x.x * v.x, y.y * v.y, z.z * v.z)
+    } else {
+        *inertia * v
     }
 }
 
