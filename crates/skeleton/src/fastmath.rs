@@ -34,9 +34,14 @@ pub fn sin_cos_slice(x: &[f64], s: &mut [f64], c: &mut [f64]) {
             (s[i], c[i]) = kernel(x[i]);
         }
     }
-    for ((xi, si), ci) in x.iter().zip(s.iter_mut()).zip(c.iter_mut()) {
-        if xi.is_nan() || xi.abs() > 1.0e5 {
-            (*si, *ci) = xi.sin_cos();
+    // One branch-free pass (it vectorises) finds whether any angle needs the standard library.
+    if x.iter()
+        .fold(false, |any, xi| any | xi.is_nan() | (xi.abs() > 1.0e5))
+    {
+        for ((xi, si), ci) in x.iter().zip(s.iter_mut()).zip(c.iter_mut()) {
+            if xi.is_nan() || xi.abs() > 1.0e5 {
+                (*si, *ci) = xi.sin_cos();
+            }
         }
     }
 }
@@ -144,6 +149,21 @@ mod tests {
                 "{x}"
             );
             assert_eq!((s[i], c[i]), sin_cos(*x));
+        }
+        // Angles the standard library takes, among ordinary ones, through the slice too.
+        let odd = [0.5, f64::NAN, 1e6, -2e5, 0.25, f64::NEG_INFINITY, -1.0];
+        let (mut s, mut c) = ([0.0; 7], [0.0; 7]);
+        super::sin_cos_slice(&odd, &mut s, &mut c);
+        for (i, x) in odd.iter().enumerate() {
+            let (s0, c0) = sin_cos(*x);
+            assert!(
+                s[i].to_bits() == s0.to_bits() || (s[i].is_nan() && s0.is_nan()),
+                "{x}"
+            );
+            assert!(
+                c[i].to_bits() == c0.to_bits() || (c[i].is_nan() && c0.is_nan()),
+                "{x}"
+            );
         }
         for x in [0.0, -0.0, 1e-300, 3e4, -7e4, f64::NAN, f64::INFINITY, 1e6] {
             let (s, c) = sin_cos(x);
