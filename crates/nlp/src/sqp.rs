@@ -524,8 +524,9 @@ pub struct SqpSolver {
     mu: f64,
     /// Per-constraint l1 penalty weights (equalities, then inequalities).
     mu_w: Vec<f64>,
-    /// The weights before this iteration's update (for the fallback from the capped ones).
-    mu_prev: Vec<f64>,
+    /// This iteration's weights by Powell's rule before the cap (the fallback from the capped
+    /// ones).
+    mu_powell: Vec<f64>,
     last_kkt: f64,
     last_unreachable: bool,
     evals: usize,
@@ -635,7 +636,7 @@ impl SqpSolver {
             rho_s: vec![0.0; ns],
             mu: 0.0,
             mu_w: vec![0.0; me + mi],
-            mu_prev: vec![0.0; me + mi],
+            mu_powell: vec![0.0; me + mi],
             last_kkt: f64::INFINITY,
             last_unreachable: false,
             evals: 0,
@@ -965,15 +966,17 @@ impl SqpSolver {
             // with both feet pinned) gives multipliers of 1e10, and weights that large made
             // the merit ignore the objective for dozens of iterations, which led the solve
             // into a worse local optimum.
-            self.mu_prev.copy_from_slice(&self.mu_w);
             let cap = self.options.penalty_cap * norm_inf(&self.cur.grad).max(1.0);
             let mut capped = false;
-            for (w, l) in self.mu_w.iter_mut().zip(self.lhe.iter().chain(&self.lhi)) {
+            let lams = self.lhe.iter().chain(&self.lhi);
+            for ((w, powell), l) in self.mu_w.iter_mut().zip(&mut self.mu_powell).zip(lams) {
                 let l = PENALTY_MARGIN * l.abs();
                 if l.is_finite() {
-                    let powell = l.max(0.5 * (*w + l));
-                    capped |= powell > cap;
+                    *powell = l.max(0.5 * (*w + l));
+                    capped |= *powell > cap;
                     *w = powell.min(cap);
+                } else {
+                    *powell = *w;
                 }
             }
             self.mu = norm_inf(&self.mu_w);
@@ -984,13 +987,7 @@ impl SqpSolver {
                 // Also when either is NaN.
                 let descent = ddir <= -0.5 * pbp;
                 if !descent {
-                    let lams = self.lhe.iter().chain(&self.lhi);
-                    for ((w, prev), l) in self.mu_w.iter_mut().zip(&self.mu_prev).zip(lams) {
-                        let l = PENALTY_MARGIN * l.abs();
-                        if l.is_finite() {
-                            *w = l.max(0.5 * (prev + l));
-                        }
-                    }
+                    self.mu_w.copy_from_slice(&self.mu_powell);
                     self.mu = norm_inf(&self.mu_w);
                     ddir = dir - self.model_violation_weighted(false);
                 }
