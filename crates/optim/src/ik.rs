@@ -26,8 +26,6 @@ pub struct ReducedPosture {
     /// The full posture; inactive DOF hold their fixed or separable-optimal value.
     q: Vec<f64>,
     grad: Vec<f64>,
-    /// Scratch of [`NlpProblem::known_curvature`] (length `nv`).
-    curv_diag: Vec<f64>,
     jac_eq: Vec<f64>,
     jac_ineq: Vec<f64>,
     lb: Vec<f64>,
@@ -50,7 +48,6 @@ impl ReducedPosture {
             active: Vec::with_capacity(n),
             q,
             grad: vec![0.0; n],
-            curv_diag: vec![0.0; n],
             jac_eq: Vec::new(),
             jac_ineq: Vec::new(),
             lb: vec![0.0; n],
@@ -391,12 +388,8 @@ impl NlpProblem for ReducedPosture {
         // The joint displacement and discomfort of each variable (their walls near the joint
         // limits change curvature by orders of magnitude within a tenth of the range).
         self.set_variables(x);
-        self.curv_diag.fill(0.0);
         self.problem
-            .separable_curvature(&self.q, &mut self.curv_diag);
-        for (d, &i) in diag.iter_mut().zip(&self.active) {
-            *d = self.curv_diag[i];
-        }
+            .separable_curvature(&self.q, &self.active, diag);
         true
     }
 

@@ -94,23 +94,42 @@ pub fn separable_curvature(
 ) {
     let n = model.nv().min(q.len()).min(diag.len());
     for i in 0..n {
-        let range = model.upper[i] - model.lower[i];
-        if range <= 0.0 {
-            continue;
-        }
-        let rr = range * range;
         let wj = jd_weights.get(i).copied().unwrap_or(0.0);
-        if wj != 0.0 {
-            diag[i] += scale_jd * 2.0 * wj / rr;
-        }
         let g = gamma.get(i).copied().unwrap_or(0.0);
-        if g != 0.0 {
-            let (_, _, ddu) = limit_penalty_d2((model.upper[i] - q[i]) / range);
-            let (_, _, ddl) = limit_penalty_d2((q[i] - model.lower[i]) / range);
-            let h = 2.0 * g / (rr * DISCOMFORT_G) + (ddu + ddl) / rr;
-            diag[i] += scale_dc * h.max(0.0);
-        }
+        diag[i] += separable_curvature_of(model, i, q[i], wj * scale_jd, g, scale_dc);
     }
+}
+
+/// The term of DOF `i` (at `q_i`) in [`separable_curvature`], with its joint displacement
+/// weight `wj` (already scaled) and discomfort weight `gamma` scaled by `scale_dc`.
+#[inline]
+pub fn separable_curvature_of(
+    model: &Model,
+    i: usize,
+    q_i: f64,
+    wj: f64,
+    gamma: f64,
+    scale_dc: f64,
+) -> f64 {
+    let (Some(&upper), Some(&lower)) = (model.upper.get(i), model.lower.get(i)) else {
+        return 0.0;
+    };
+    let range = upper - lower;
+    if range <= 0.0 {
+        return 0.0;
+    }
+    let rr = range * range;
+    let mut h = 0.0;
+    if wj != 0.0 {
+        h += 2.0 * wj / rr;
+    }
+    if gamma != 0.0 {
+        let (_, _, ddu) = limit_penalty_d2((upper - q_i) / range);
+        let (_, _, ddl) = limit_penalty_d2((q_i - lower) / range);
+        let c = 2.0 * gamma / (rr * DISCOMFORT_G) + (ddu + ddl) / rr;
+        h += scale_dc * c.max(0.0);
+    }
+    h
 }
 
 /// The interval of `x` where [`limit_penalty`] is below `1e-30` (with slope below `1e-27`) and

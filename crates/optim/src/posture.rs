@@ -1321,28 +1321,34 @@ impl PostureProblem {
 impl PostureProblem {
     /// The curvature of the separable part of the objective at `q` (length `nv`), the
     /// weighted joint displacement and discomfort with the weights
-    /// [`PostureProblem::evaluate`] uses ([`measures::separable_curvature`]): adds it to
-    /// `diag` (length `nv`).
-    pub fn separable_curvature(&self, q: &[f64], diag: &mut [f64]) {
-        let dof_weights = match &self.held {
+    /// [`PostureProblem::evaluate`] uses ([`measures::separable_curvature`]), of the DOF
+    /// `dofs` into `diag` (`diag[k]` for DOF `dofs[k]`).
+    pub fn separable_curvature(&self, q: &[f64], dofs: &[usize], diag: &mut [f64]) {
+        let weights = match &self.held {
             Some(h) if h.applies(&self.dof_weights, q) => &h.weights[..],
             _ => &self.dof_weights[..],
         };
         let w = &self.weights;
+        // As in `evaluate`, which leaves the discomfort out when its weight is zero.
         let dc = if w.discomfort != 0.0 {
             w.discomfort
         } else {
             0.0
         };
-        measures::separable_curvature(
-            &self.model,
-            q,
-            dof_weights,
-            w.joint_displacement,
-            dof_weights,
-            dc,
-            diag,
-        );
+        for (d, &i) in diag.iter_mut().zip(dofs) {
+            let (Some(&qi), Some(&wi)) = (q.get(i), weights.get(i)) else {
+                *d = 0.0;
+                continue;
+            };
+            *d = measures::separable_curvature_of(
+                &self.model,
+                i,
+                qi,
+                wi * w.joint_displacement,
+                wi,
+                dc,
+            );
+        }
     }
 }
 
