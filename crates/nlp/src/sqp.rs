@@ -1186,10 +1186,11 @@ impl SqpSolver {
 
     /// Moves the known curvature that `B` holds from `kd` to `kd_new`: for each entry that
     /// changed, `B += δ e_i e_i^T`, i.e. `B^{-1} -= δ (B^{-1} e_i)(B^{-1} e_i)^T / (1 + δ
-    /// B^{-1}_ii)` (Sherman-Morrison), `O(n^2)` each. An entry whose change would move
-    /// `δ B^{-1}_ii` by at most [`SHIFT_NEGLIGIBLE`] is left (`kd` keeps what `B` holds), and a
-    /// decrease is limited so that `B` keeps at least a tenth of its curvature along `e_i`. With `update_bs`, adds `δ_i s_i`
-    /// to `bp` (which becomes `B s` for the new matrix).
+    /// B^{-1}_ii)` (Sherman-Morrison), `O(n^2)` each. An entry with `|δ| B^{-1}_ii` at most
+    /// [`SHIFT_NEGLIGIBLE`] is left (`kd` keeps what `B` holds), and a decrease is limited so
+    /// that `1 / B^{-1}_ii` (the curvature along `e_i` with the other variables free) falls at
+    /// most tenfold. With `update_bs`, adds `δ_i s_i` to `bp` (which becomes `B s` for the new
+    /// matrix).
     fn shift_known_curvature(&mut self, update_bs: bool) {
         let n = self.n;
         for i in 0..n {
@@ -1201,7 +1202,7 @@ impl SqpSolver {
             if !positive_finite(hii) || (delta * hii).abs() <= SHIFT_NEGLIGIBLE {
                 continue;
             }
-            // 1 + δ h_ii >= 0.1: B's curvature along e_i, 1 / h_ii, falls at most tenfold.
+            // 1 + δ h_ii >= 0.1: 1 / h_ii falls at most tenfold.
             if 1.0 + delta * hii < 0.1 {
                 delta = -0.9 / hii;
             }

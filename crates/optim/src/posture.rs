@@ -1316,9 +1316,7 @@ impl PostureProblem {
         }
         Ok(())
     }
-}
 
-impl PostureProblem {
     /// The curvature of the separable part of the objective at `q` (length `nv`), the
     /// weighted joint displacement and discomfort with the weights
     /// [`PostureProblem::evaluate`] uses ([`measures::separable_curvature`]), of the DOF
@@ -1329,12 +1327,6 @@ impl PostureProblem {
             _ => &self.dof_weights[..],
         };
         let w = &self.weights;
-        // As in `evaluate`, which leaves the discomfort out when its weight is zero.
-        let dc = if w.discomfort != 0.0 {
-            w.discomfort
-        } else {
-            0.0
-        };
         for (d, &i) in diag.iter_mut().zip(dofs) {
             let (Some(&qi), Some(&wi)) = (q.get(i), weights.get(i)) else {
                 *d = 0.0;
@@ -1346,7 +1338,7 @@ impl PostureProblem {
                 qi,
                 wi * w.joint_displacement,
                 wi,
-                dc,
+                w.discomfort,
             );
         }
     }
