@@ -59,8 +59,13 @@
 //!   which keeps the QP strictly convex without biasing its fixed point. The first elastic
 //!   QP's working set holds every slack at its lower bound beside the last working set, so
 //!   that the dual method drops the few slacks that must grow instead of adding every other
-//!   one. Callers that relax infeasible problems their own way can turn it off
-//!   ([`SqpOptions::elastic_mode`]).
+//!   one. Each elastic QP carries only the slacks that can move: those above zero and those
+//!   the last working set left free. The others are held at zero while their bound
+//!   multipliers `ρ w_i - (A^T λ)_i` stay non-negative, which makes its solution the one over
+//!   every slack (the KKT conditions of the convex QP hold); a held slack whose multiplier
+//!   turns negative is freed and the QP solved again, and a QP that fails is solved over every
+//!   slack ([`SqpOptions::elastic_slack_selection`]). Callers that relax infeasible problems
+//!   their own way can turn elastic mode off ([`SqpOptions::elastic_mode`]).
 //!
 //! # Multiplier convention
 //! The Lagrangian is `L = f - λ_E^T c_E - λ_I^T c_I - z_l^T (x - lb) - z_u^T (ub - x)` with
@@ -254,6 +259,12 @@ pub struct SqpOptions {
     /// through inconsistent linearisations on its way to a feasible point). Default
     /// `usize::MAX`.
     pub elastic_iterations: usize,
+    /// Solve each elastic QP over the slacks that can move (those above zero and those the
+    /// last working set left free) and hold the others at zero while their bound multipliers
+    /// stay non-negative: the same solution as over every slack (the KKT conditions of the
+    /// convex QP hold), from a QP with a fraction of the variables and working set. `false`
+    /// solves over every slack. Default `true`.
+    pub elastic_slack_selection: bool,
     /// Armijo sufficient-decrease constant of the line search. Default `1e-4`.
     pub armijo: f64,
     /// Smallest step length tried by the line search before it is declared failed. Default
@@ -292,6 +303,7 @@ impl Default for SqpOptions {
             elastic_proximal: 1e-4,
             elastic_mode: true,
             elastic_iterations: usize::MAX,
+            elastic_slack_selection: true,
             armijo: 1e-4,
             min_step: 1e-10,
             second_order_correction: true,
@@ -457,6 +469,7 @@ pub struct SqpSolver {
     slt: Vec<f64>,
     /// `B^{-1}`, `n x n` row-major.
     hinv: Vec<f64>,
+    /// The elastic QP's `H^{-1}`, `n_c x n_c` for its `n_c = n + sel.len()` variables.
     hinv_el: Vec<f64>,
     hess_fresh: bool,
     needs_scaling: bool,
@@ -469,13 +482,31 @@ pub struct SqpSolver {
     kd: Vec<f64>,
     kd_new: Vec<f64>,
     qp: QpSolver,
+    /// The QP's gradient and step bounds over every variable of the mode (`nq`).
     qg: Vec<f64>,
-    qae: Vec<f64>,
     qbe: Vec<f64>,
-    qai: Vec<f64>,
     qbi: Vec<f64>,
     qlb: Vec<f64>,
     qub: Vec<f64>,
+    /// The elastic QP that is solved: its rows (`m_eq x n_c`, `m_ineq x n_c`), gradient and
+    /// bounds over the variables and the selected slacks `sel` (see
+    /// [`solve_qp`](Self::solve_qp)); `pos[k]` is slack `k`'s column after `n`, or `NONE`.
+    qae: Vec<f64>,
+    qai: Vec<f64>,
+    cg: Vec<f64>,
+    clb: Vec<f64>,
+    cub: Vec<f64>,
+    sel: Vec<usize>,
+    pos: Vec<usize>,
+    slack_at_bound: Vec<bool>,
+    /// The elastic QP's working set in its own numbering.
+    cws: Vec<usize>,
+    /// The QP's solution over every variable of the mode: the step, the bound multipliers
+    /// and the working set (in the numbering of [`ConstraintRef`](crate::qp::ConstraintRef)).
+    qx: Vec<f64>,
+    qzl: Vec<f64>,
+    qzu: Vec<f64>,
+    qactive: Vec<usize>,
     p: Vec<f64>,
     psoc: Vec<f64>,
     bp: Vec<f64>,
@@ -540,6 +571,20 @@ pub struct SqpSolver {
     t0: Instant,
 }
 
+/// No column (a slack left out of the elastic QP).
+const NONE: usize = usize::MAX;
+
+/// The slack (`k`, the variable `n + k`) whose bound `id` is in the QP numbering with `m`
+/// rows before the bounds, or `None` for a row or a bound of `x`.
+#[inline]
+fn slack_of_bound(id: usize, n: usize, m: usize) -> Option<usize> {
+    if id < m {
+        return None;
+    }
+    let var = (id - m) / 2;
+    if var < n { None } else { Some(var - n) }
+}
+
 impl SqpSolver {
     /// Allocates a solver for problems of dimensions `(n, m_eq, m_ineq)` (see
     /// [`NlpProblem::dims`]). Memory is about `n^2 + 5 n_e^2` doubles with
@@ -589,12 +634,23 @@ impl SqpSolver {
             kd_new: vec![0.0; n],
             qp: QpSolver::with_options(nel, me, mi, options.qp),
             qg: vec![0.0; nel],
-            qae: vec![0.0; me * nel],
             qbe: vec![0.0; me],
-            qai: vec![0.0; mi * nel],
             qbi: vec![0.0; mi],
             qlb: vec![0.0; nel],
             qub: vec![0.0; nel],
+            qae: vec![0.0; me * nel],
+            qai: vec![0.0; mi * nel],
+            cg: vec![0.0; nel],
+            clb: vec![0.0; nel],
+            cub: vec![0.0; nel],
+            sel: Vec::with_capacity(ns),
+            pos: vec![NONE; ns],
+            slack_at_bound: vec![false; ns],
+            cws: Vec::with_capacity(nel + me + mi),
+            qx: vec![0.0; nel],
+            qzl: vec![0.0; nel],
+            qzu: vec![0.0; nel],
+            qactive: Vec::with_capacity(nel + me + mi),
             p: vec![0.0; nel],
             psoc: vec![0.0; nel],
             bp: vec![0.0; n],
@@ -644,6 +700,16 @@ impl SqpSolver {
             qp_iters: 0,
             report: SolveReport::invalid(),
             t0: Instant::now(),
+        }
+    }
+
+    /// Variables of the last QP solved: `n`, and in elastic mode the slacks it carried (see
+    /// [`SqpOptions::elastic_slack_selection`]).
+    pub fn last_qp_variables(&self) -> usize {
+        if self.elastic {
+            self.n + self.sel.len()
+        } else {
+            self.n
         }
     }
 
@@ -900,13 +966,13 @@ impl SqpSolver {
                 }
             }
             let nq = self.nq();
-            self.p[..nq].copy_from_slice(self.qp.x());
+            self.p[..nq].copy_from_slice(&self.qx[..nq]);
             self.lhe.copy_from_slice(self.qp.lambda_eq());
             self.lhi.copy_from_slice(self.qp.lambda_ineq());
-            self.lhzl[..nq].copy_from_slice(self.qp.lambda_lower());
-            self.lhzu[..nq].copy_from_slice(self.qp.lambda_upper());
+            self.lhzl[..nq].copy_from_slice(&self.qzl[..nq]);
+            self.lhzu[..nq].copy_from_slice(&self.qzu[..nq]);
             self.active.clear();
-            self.active.extend_from_slice(self.qp.active_set());
+            self.active.extend_from_slice(&self.qactive);
 
             // Leave elastic mode once the linearised constraints are consistent again (all
             // elastic variables zero at the QP solution), as SNOPT does; a few times at most
@@ -1296,29 +1362,105 @@ impl SqpSolver {
             self.qlb[n + k] = -self.sl[k];
             self.qub[n + k] = f64::INFINITY;
         }
-        self.qae[..me * nel].fill(0.0);
         for j in 0..me {
-            let row = &mut self.qae[j * nel..(j + 1) * nel];
-            row[..n].copy_from_slice(&self.cur.je[j * n..(j + 1) * n]);
-            row[n + j] = -1.0;
-            row[n + me + j] = 1.0;
             self.qbe[j] = -(self.cur.ce[j] - self.sl[j] + self.sl[me + j]);
         }
-        self.qai[..mi * nel].fill(0.0);
         for j in 0..mi {
-            let row = &mut self.qai[j * nel..(j + 1) * nel];
-            row[..n].copy_from_slice(&self.cur.ji[j * n..(j + 1) * n]);
-            row[n + 2 * me + j] = 1.0;
             self.qbi[j] = -(self.cur.ci[j] + self.sl[2 * me + j]);
         }
-        let h = &mut self.hinv_el[..nel * nel];
+        // The rows and H^{-1} are built for the slacks solve_qp selects.
+    }
+
+    /// Chooses the slacks of the elastic QP: those above zero now, and those the last
+    /// working set did not hold at their lower bound.
+    fn select_slacks(&mut self) {
+        let (n, me, mi, ns) = (self.n, self.me, self.mi, self.ns);
+        self.slack_at_bound.fill(false);
+        for &id in &self.active {
+            if let Some(k) = slack_of_bound(id, n, me + mi)
+                && k < ns
+                && (id - (me + mi)) % 2 == 0
+            {
+                self.slack_at_bound[k] = true;
+            }
+        }
+        self.sel.clear();
+        for k in 0..ns {
+            if self.sl[k] > 0.0 || !self.slack_at_bound[k] {
+                self.pos[k] = self.sel.len();
+                self.sel.push(k);
+            } else {
+                self.pos[k] = NONE;
+            }
+        }
+    }
+
+    /// Selects every slack (the full elastic QP).
+    fn select_all_slacks(&mut self) {
+        self.sel.clear();
+        for k in 0..self.ns {
+            self.pos[k] = k;
+            self.sel.push(k);
+        }
+    }
+
+    /// The elastic QP's rows, gradient, bounds and `H^{-1}` over `x` and the selected slacks.
+    fn build_compact(&mut self) {
+        let (n, me, mi) = (self.n, self.me, self.mi);
+        let nc = n + self.sel.len();
+        self.cg[..n].copy_from_slice(&self.qg[..n]);
+        self.clb[..n].copy_from_slice(&self.qlb[..n]);
+        self.cub[..n].copy_from_slice(&self.qub[..n]);
+        for (j, &k) in self.sel.iter().enumerate() {
+            self.cg[n + j] = self.qg[n + k];
+            self.clb[n + j] = self.qlb[n + k];
+            self.cub[n + j] = self.qub[n + k];
+        }
+        for r in 0..me {
+            let row = &mut self.qae[r * nc..(r + 1) * nc];
+            row[..n].copy_from_slice(&self.cur.je[r * n..(r + 1) * n]);
+            row[n..].fill(0.0);
+        }
+        for r in 0..mi {
+            let row = &mut self.qai[r * nc..(r + 1) * nc];
+            row[..n].copy_from_slice(&self.cur.ji[r * n..(r + 1) * n]);
+            row[n..].fill(0.0);
+        }
+        for (j, &k) in self.sel.iter().enumerate() {
+            // v_k enters equality k with -1, w_k equality k - m_eq with +1, t_k inequality
+            // k - 2 m_eq with +1.
+            if k < me {
+                self.qae[k * nc + n + j] = -1.0;
+            } else if k < 2 * me {
+                self.qae[(k - me) * nc + n + j] = 1.0;
+            } else {
+                self.qai[(k - 2 * me) * nc + n + j] = 1.0;
+            }
+        }
+        let h = &mut self.hinv_el[..nc * nc];
         h.fill(0.0);
         for i in 0..n {
-            h[i * nel..i * nel + n].copy_from_slice(&self.hinv[i * n..(i + 1) * n]);
+            h[i * nc..i * nc + n].copy_from_slice(&self.hinv[i * n..(i + 1) * n]);
         }
-        for k in 0..ns {
+        for (j, &k) in self.sel.iter().enumerate() {
             let delta = (self.options.elastic_proximal.abs() * self.rho_s[k]).max(1e-12);
-            h[(n + k) * nel + n + k] = 1.0 / delta;
+            h[(n + j) * nc + n + j] = 1.0 / delta;
+        }
+    }
+
+    /// `cws` = the working set `src` (full numbering) in the elastic QP's numbering, without
+    /// the bounds of slacks left out.
+    fn map_working_set(cws: &mut Vec<usize>, src: &[usize], pos: &[usize], n: usize, m: usize) {
+        cws.clear();
+        for &id in src {
+            match slack_of_bound(id, n, m) {
+                None => cws.push(id),
+                Some(k) => {
+                    if k < pos.len() && pos[k] != NONE {
+                        cws.push(m + 2 * (n + pos[k]) + (id - m) % 2);
+                    }
+                }
+            }
         }
     }
 
@@ -1329,38 +1471,137 @@ impl SqpSolver {
     /// constants `qbe`, `qbi` changed since).
     fn solve_qp(&mut self, resolve: bool) -> QpStatus {
         let (n, me, mi) = (self.n, self.me, self.mi);
-        let nq = self.nq();
-        let (a_eq, a_ineq, hinv): (&[f64], &[f64], &[f64]) = if self.elastic {
-            (
-                &self.qae[..me * nq],
-                &self.qai[..mi * nq],
-                &self.hinv_el[..nq * nq],
-            )
-        } else {
-            (&self.cur.je, &self.cur.ji, &self.hinv[..n * n])
-        };
-        let qp = QpProblem {
-            hessian: QpHessian::Inverse(hinv),
-            g: &self.qg[..nq],
-            a_eq,
-            b_eq: &self.qbe,
-            a_ineq,
-            b_ineq: &self.qbi,
-            lb: &self.qlb[..nq],
-            ub: &self.qub[..nq],
-        };
         let deadline = self
             .options
             .time_budget_us
             .and_then(|us| self.t0.checked_add(std::time::Duration::from_micros(us)));
-        let start = if resolve {
-            QpStart::Resolve
-        } else {
-            QpStart::WorkingSet(&self.active)
-        };
-        let status = self.qp.solve_with_deadline(&qp, start, deadline);
-        self.qp_iters += self.qp.iterations();
-        status
+        if !self.elastic {
+            let qp = QpProblem {
+                hessian: QpHessian::Inverse(&self.hinv[..n * n]),
+                g: &self.qg[..n],
+                a_eq: &self.cur.je,
+                b_eq: &self.qbe,
+                a_ineq: &self.cur.ji,
+                b_ineq: &self.qbi,
+                lb: &self.qlb[..n],
+                ub: &self.qub[..n],
+            };
+            let start = if resolve {
+                QpStart::Resolve
+            } else {
+                QpStart::WorkingSet(&self.active)
+            };
+            let status = self.qp.solve_with_deadline(&qp, start, deadline);
+            self.qp_iters += self.qp.iterations();
+            if status == QpStatus::Optimal {
+                self.qx[..n].copy_from_slice(self.qp.x());
+                self.qzl[..n].copy_from_slice(self.qp.lambda_lower());
+                self.qzu[..n].copy_from_slice(self.qp.lambda_upper());
+                self.qactive.clear();
+                self.qactive.extend_from_slice(self.qp.active_set());
+            }
+            return status;
+        }
+        // The elastic QP over every slack has the solution of the QP over the slacks that
+        // are above zero or were free in the last working set, with the others held at zero,
+        // when each held slack's bound multiplier is not negative (the KKT conditions of the
+        // convex QP then hold with it at its bound). Held slacks with a negative multiplier
+        // are freed and the QP solved again; a failed QP is solved over every slack.
+        let m = me + mi;
+        let mut resolve = resolve;
+        if !resolve {
+            if self.options.elastic_slack_selection {
+                self.select_slacks();
+            } else {
+                self.select_all_slacks();
+            }
+            Self::map_working_set(&mut self.cws, &self.active, &self.pos, n, m);
+        }
+        loop {
+            if !resolve {
+                self.build_compact();
+            }
+            let nc = n + self.sel.len();
+            let qp = QpProblem {
+                hessian: QpHessian::Inverse(&self.hinv_el[..nc * nc]),
+                g: &self.cg[..nc],
+                a_eq: &self.qae[..me * nc],
+                b_eq: &self.qbe,
+                a_ineq: &self.qai[..mi * nc],
+                b_ineq: &self.qbi,
+                lb: &self.clb[..nc],
+                ub: &self.cub[..nc],
+            };
+            let start = if resolve {
+                QpStart::Resolve
+            } else {
+                QpStart::WorkingSet(&self.cws)
+            };
+            let status = self.qp.solve_with_deadline(&qp, start, deadline);
+            self.qp_iters += self.qp.iterations();
+            resolve = false;
+            if status != QpStatus::Optimal {
+                if status != QpStatus::TimeLimit && self.sel.len() < self.ns {
+                    self.select_all_slacks();
+                    Self::map_working_set(&mut self.cws, &self.active, &self.pos, n, m);
+                    continue;
+                }
+                return status;
+            }
+            // Back to every slack: the held ones at zero on their lower bounds, with the bound
+            // multipliers of the stationarity condition, ρ_k - (A^T λ)_k.
+            let ns = self.ns;
+            let (x, zl, zu) = (self.qp.x(), self.qp.lambda_lower(), self.qp.lambda_upper());
+            let (le, li) = (self.qp.lambda_eq(), self.qp.lambda_ineq());
+            self.qx[..n].copy_from_slice(&x[..n]);
+            self.qzl[..n].copy_from_slice(&zl[..n]);
+            self.qzu[..n].copy_from_slice(&zu[..n]);
+            let mut freed = false;
+            for k in 0..ns {
+                let j = self.pos[k];
+                if j != NONE {
+                    self.qx[n + k] = x[n + j];
+                    self.qzl[n + k] = zl[n + j];
+                    self.qzu[n + k] = zu[n + j];
+                } else {
+                    let at = if k < me {
+                        le[k]
+                    } else if k < 2 * me {
+                        -le[k - me]
+                    } else {
+                        -li[k - 2 * me]
+                    };
+                    let z = self.qg[n + k] + at;
+                    self.qx[n + k] = 0.0;
+                    self.qzl[n + k] = z;
+                    self.qzu[n + k] = 0.0;
+                    freed |= z < 0.0;
+                }
+            }
+            self.qactive.clear();
+            for &id in self.qp.active_set() {
+                match slack_of_bound(id, n, m) {
+                    None => self.qactive.push(id),
+                    Some(j) => self.qactive.push(m + 2 * (n + self.sel[j]) + (id - m) % 2),
+                }
+            }
+            for k in 0..ns {
+                if self.pos[k] == NONE {
+                    self.qactive.push(m + 2 * (n + k));
+                }
+            }
+            if !freed {
+                return QpStatus::Optimal;
+            }
+            self.sel.clear();
+            for k in 0..ns {
+                if self.pos[k] != NONE || self.qzl[n + k] < 0.0 {
+                    self.pos[k] = self.sel.len();
+                    self.sel.push(k);
+                }
+            }
+            Self::map_working_set(&mut self.cws, &self.qactive, &self.pos, n, m);
+        }
     }
 
     /// Gradient of the Lagrangian of the (model) problem at the current point with the QP
@@ -1652,8 +1893,15 @@ impl SqpSolver {
         let nq = self.nq();
         // b = -(c~(x + p) - A p), with c~ the constraints of the current mode at the trial.
         if self.elastic {
-            matvec(&self.qae, me, nq, p, &mut self.tmp_e);
-            matvec(&self.qai, mi, nq, p, &mut self.tmp_i);
+            // The elastic rows' products with p: J_E p - p_v + p_w and J_I p + p_t.
+            matvec(&self.cur.je, me, n, &p[..n], &mut self.tmp_e);
+            matvec(&self.cur.ji, mi, n, &p[..n], &mut self.tmp_i);
+            for j in 0..me {
+                self.tmp_e[j] += p[n + me + j] - p[n + j];
+            }
+            for j in 0..mi {
+                self.tmp_i[j] += p[n + 2 * me + j];
+            }
             for j in 0..me {
                 let c = self.trial.ce[j] - self.slt[j] + self.slt[me + j];
                 self.qbe[j] = -(c - self.tmp_e[j]);
@@ -1684,13 +1932,13 @@ impl SqpSolver {
         if self.solve_qp(true) != QpStatus::Optimal {
             return None;
         }
-        self.psoc[..nq].copy_from_slice(self.qp.x());
+        self.psoc[..nq].copy_from_slice(&self.qx[..nq]);
         // B p_soc = -(∇f - A^T λ_soc - z_l + z_u) (x part).
         let (le, li, zl, zu) = (
             self.qp.lambda_eq(),
             self.qp.lambda_ineq(),
-            self.qp.lambda_lower(),
-            self.qp.lambda_upper(),
+            &self.qzl[..n],
+            &self.qzu[..n],
         );
         for i in 0..n {
             self.bp_soc[i] = -self.cur.grad[i] + zl[i] - zu[i];

@@ -11,7 +11,9 @@ use crate::common;
 use common::Lcg;
 use std::ops::ControlFlow;
 
-use nlp::sqp::{IterationInfo, NlpProblem, SqpOptions, SqpSolver, SqpStart, SqpStatus};
+use nlp::sqp::{
+    IterationInfo, NlpProblem, SolveReport, SqpOptions, SqpSolver, SqpStart, SqpStatus,
+};
 
 const INF: f64 = f64::INFINITY;
 
@@ -1223,4 +1225,85 @@ fn known_curvature_of_the_walls_reaches_the_same_optimum_in_fewer_iterations() {
         iterations[1],
         iterations[0]
     );
+}
+
+/// Solves `p` from `x0` with the elastic QP over the selected slacks and over every slack:
+/// the two must take the same steps (the held slacks' bound multipliers make the smaller
+/// QP's solution the larger one's), up to the rounding of the two QPs: the same objective and
+/// violation over the first ten iterations to 1e-9, and the same end point to `tol`. Returns
+/// the selected solve's report and the variables of its last QP.
+fn both_elastic_qps<P: NlpProblem>(p: &mut P, x0: &[f64], tol: f64) -> (SolveReport, usize) {
+    let run = |select: bool, p: &mut P| {
+        let options = SqpOptions {
+            elastic_slack_selection: select,
+            ..SqpOptions::default()
+        };
+        let mut solver = SqpSolver::for_problem(p, options);
+        let mut x = x0.to_vec();
+        let mut trace = Vec::new();
+        let r = solver.solve_with_progress(p, &mut x, SqpStart::Cold, &mut |i| {
+            trace.push((i.objective, i.max_violation, i.elastic));
+            ControlFlow::Continue(())
+        });
+        (r, x, trace, solver.last_qp_variables())
+    };
+    let (selected, xs, ts, last) = run(true, p);
+    let (every, xe, te, _) = run(false, p);
+    assert_eq!(selected.status, every.status, "{selected:?} {every:?}");
+    assert!(ts.iter().any(|t| t.2), "never elastic");
+    for (k, (a, b)) in ts.iter().zip(&te).take(10).enumerate() {
+        let close = |u: f64, v: f64| (u - v).abs() <= 1e-9 * (1.0 + u.abs());
+        assert!(
+            close(a.0, b.0) && close(a.1, b.1) && a.2 == b.2,
+            "iteration {k}: {a:?} {b:?}"
+        );
+    }
+    let gap = xs
+        .iter()
+        .zip(&xe)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(gap < tol, "end points {gap:e} apart");
+    (selected, last)
+}
+
+#[test]
+fn the_elastic_qp_over_the_selected_slacks_takes_the_same_steps() {
+    // The inconsistent pair beside 30 rows with room to spare: 34 QP variables over every
+    // slack; over the selected ones the two variables and the slacks of the pair.
+    const M: usize = 32;
+    let mut p = inconsistent_pair(M);
+    let (r, last) = both_elastic_qps(&mut p, &[0.0, 0.0], 1e-9);
+    assert_eq!(r.status, SqpStatus::Unreachable, "{r:?}");
+    assert!(r.elastic && last <= 2 + 2, "{last} variables");
+    // A steep x0 + x1 >= 3 (ten times the slope) against x0 + x1 <= 1: a unit of the first's
+    // violation costs ten of the second's, so the l1-closest points violate the second
+    // (x = (1.5, 1.5)), whose slack is zero at the start and held there by the first QP
+    // until its bound multiplier turns negative.
+    let mut steep = Closure::new(
+        2,
+        0,
+        2,
+        vec![-5.0; 2],
+        vec![5.0; 2],
+        |x: &[f64], (f, g, _, _, ci, ji): Out<'_>| {
+            *f = 0.5 * (x[0] * x[0] + x[1] * x[1]);
+            g[0] = x[0];
+            g[1] = x[1];
+            ci[0] = 10.0 * (x[0] + x[1] - 3.0);
+            ci[1] = 1.0 - x[0] - x[1];
+            ji.copy_from_slice(&[10.0, 10.0, -1.0, -1.0]);
+        },
+    );
+    let (r, _) = both_elastic_qps(&mut steep, &[0.0, 0.0], 1e-9);
+    assert_eq!(r.status, SqpStatus::Unreachable, "{r:?}");
+    assert!((r.max_violation - 2.0).abs() < 1e-6, "{r:?}");
+    // The unreachable arm: two equality rows and four slacks, two of them held at zero.
+    let mut arm = Arm::new(8);
+    arm.neutral.fill(0.0);
+    arm.keep_out = 0.0;
+    arm.target = [1.5 * arm.reach(), 0.0];
+    let (r, last) = both_elastic_qps(&mut arm, &[0.3; 8], 1e-6);
+    assert_eq!(r.status, SqpStatus::Unreachable, "{r:?}");
+    assert!(r.elastic && last < 8 + 4, "{last} variables");
 }
