@@ -653,7 +653,8 @@ fn solve_phase(
 /// ([`PostureProblem::prepare`]); when the solution overlaps a pair that was not one of
 /// them (a sphere inside an obstacle far from `q0`, which no constraint near `q0` saw, or a
 /// self-collision pair), those pairs are required ([`PostureProblem::require_pairs`]) and the
-/// problem is solved again from `q0`, until the solution overlaps nothing new (at most
+/// problem is solved again, from that solution with its quasi-Newton matrix when the solve
+/// converged (from `q0` otherwise), until the solution overlaps nothing new (at most
 /// [`MAX_PAIR_ROUNDS`] solves; a solution that still overlaps is a
 /// [`SqpStatus::NumericalFailure`]). The report counts the iterations and the time of every
 /// solve.
@@ -667,9 +668,11 @@ pub fn solve_posture(
     let (mut found_self, mut found_obstacle) = (Vec::new(), Vec::new());
     let (mut iterations, mut evaluations, mut qp_iterations, mut secs) = (0, 0, 0, 0.0);
     let mut round = 0;
+    let mut seed: Option<(SqpSolver, Vec<f64>)> = None;
     loop {
         problem.require_pairs(&required_self, &required_obstacle);
-        let (mut sol, p) = solve_posture_once(problem, q0, options);
+        let (mut sol, p, carried) = solve_posture_once(problem, q0, options, seed.take());
+        seed = carried;
         problem = p;
         round += 1;
         iterations += sol.report.iterations;
@@ -718,7 +721,12 @@ fn solve_posture_once(
     problem: PostureProblem,
     q0: &[f64],
     options: SqpOptions,
-) -> (PostureSolution, PostureProblem) {
+    seed: Option<(SqpSolver, Vec<f64>)>,
+) -> (
+    PostureSolution,
+    PostureProblem,
+    Option<(SqpSolver, Vec<f64>)>,
+) {
     let mut reduced = ReducedPosture::new(problem, q0);
     let mut x = vec![0.0; reduced.active().len()];
     reduced.variables(&[], &mut x);
@@ -732,14 +740,21 @@ fn solve_posture_once(
     // phase 2 relaxes the soft targets itself from the start (Euclidean distances give a
     // better closest posture than the l1 elastic mode) and keeps elastic mode for the hard
     // constraints.
-    let mut solver = SqpSolver::for_problem(
-        &reduced,
-        SqpOptions {
-            elastic_iterations: PHASE1_ELASTIC_ITERATIONS,
-            ..options
-        },
-    );
-    let mut report = solver.solve(&mut reduced, &mut x, SqpStart::Cold);
+    let phase1 = SqpOptions {
+        elastic_iterations: PHASE1_ELASTIC_ITERATIONS,
+        ..options
+    };
+    // A later round starts where the last converged, with its quasi-Newton matrix: the
+    // posture there differs from the optimum with the new pairs by the overlap they remove.
+    let (mut solver, start) = match seed {
+        Some((mut s, x1)) if s.dims() == reduced.dims() && x1.len() == x.len() => {
+            s.options = phase1;
+            x.copy_from_slice(&x1);
+            (s, SqpStart::WarmWithHessian)
+        }
+        _ => (SqpSolver::for_problem(&reduced, phase1), SqpStart::Cold),
+    };
+    let mut report = solver.solve(&mut reduced, &mut x, start);
     solver.options.elastic_iterations = options.elastic_iterations;
     let mut multipliers = Multipliers::of(&solver, &reduced);
     let failed = !matches!(
@@ -883,6 +898,7 @@ fn solve_posture_once(
             multipliers,
         },
         problem,
+        (report.status == SqpStatus::Converged).then_some((solver, x)),
     )
 }
 

@@ -136,3 +136,44 @@ fn solutions_with_active_self_collision_satisfy_kkt() {
         );
     }
 }
+
+#[test]
+fn solutions_after_the_hand_crossed_the_trunk_satisfy_kkt() {
+    // The right palm into the chest and the belly with no pair constrained at the start
+    // (margin 0): the first solution passes the arm through the trunk, the pairs it crosses
+    // are required, and the later solves start from the last solution with its quasi-Newton
+    // matrix. They must end at KKT points with those pairs active (a solution that still
+    // crosses a pair is not Converged).
+    let model = Arc::new(human_p50m());
+    let m = &*model;
+    let mut d = Data::new(m);
+    forward_kinematics(m, &mut d, &m.neutral).expect("fk");
+    for target in [DVec3::new(0.12, 0.0, 1.21), DVec3::new(0.12, 0.05, 1.08)] {
+        let mut p = PostureProblem::new(model.clone());
+        for pin in ["l_heel", "r_heel"] {
+            let (point, target) = at(m, &d, pin);
+            p.constraints.push(PostureConstraint::Target {
+                point,
+                target,
+                priority: Priority::Hard,
+            });
+        }
+        let (hand, _) = at(m, &d, "r_palm");
+        p.constraints.push(PostureConstraint::Target {
+            point: hand,
+            target,
+            priority: Priority::Soft,
+        });
+        p.options.collision_margin_m = 0.0;
+        let (sol, mut problem) = solve_posture(p, &m.neutral, SqpOptions::default());
+        assert_eq!(sol.report.status, SqpStatus::Converged, "{:?}", sol.report);
+        let active = sol.multipliers.ineq.iter().filter(|&&l| l > 0.0).count();
+        assert!(active > 0, "{target}: no required pair is active");
+        let [st, pr, du, co] = kkt_errors(&mut problem, &sol);
+        assert!(
+            st < 1e-6 && pr < 1e-8 && du == 0.0 && co < 1e-8,
+            "{target}: stationarity {st:.1e}, primal {pr:.1e}, dual {du:.1e}, \
+             complementarity {co:.1e}"
+        );
+    }
+}
