@@ -265,6 +265,14 @@ pub struct SqpOptions {
     /// convex QP hold), from a QP with a fraction of the variables and working set. `false`
     /// solves over every slack. Default `true`.
     pub elastic_slack_selection: bool,
+    /// Self-scaling of the damped BFGS update (Oren and Luenberger, *Management Sci.* 20,
+    /// 1974): where `B` is more curved along the step than the problem (`s^T y < s^T B s`),
+    /// `B` is scaled by `max(s^T y / s^T B s, 1/2)` before the update. For problems whose
+    /// first matrix overestimates the curvature of a long valley (the grasp's scaled
+    /// identity: full steps of a hundredth of a radian for a hundred iterations); not applied
+    /// to a structured `B` ([`NlpProblem::known_curvature`]), whose known part is exact.
+    /// Default `false`.
+    pub self_scaling: bool,
     /// Armijo sufficient-decrease constant of the line search. Default `1e-4`.
     pub armijo: f64,
     /// Smallest step length tried by the line search before it is declared failed. Default
@@ -304,6 +312,7 @@ impl Default for SqpOptions {
             elastic_mode: true,
             elastic_iterations: usize::MAX,
             elastic_slack_selection: true,
+            self_scaling: false,
             armijo: 1e-4,
             min_step: 1e-10,
             second_order_correction: true,
@@ -570,6 +579,9 @@ pub struct SqpSolver {
     /// Start of the current solve (for the QP's deadline).
     t0: Instant,
 }
+
+/// Smallest factor of one self-scaling step ([`SqpOptions::self_scaling`]).
+const SELF_SCALING_FLOOR: f64 = 0.5;
 
 /// No column (a slack left out of the elastic QP).
 const NONE: usize = usize::MAX;
@@ -2027,6 +2039,20 @@ impl SqpSolver {
         }
         if !positive_finite(sbs) || !sy.is_finite() {
             return;
+        }
+        if self.options.self_scaling && !self.structured && sy > 0.0 && sy < sbs {
+            // Oren-Luenberger: B has more curvature along s than the step found; scale it
+            // down (by half at most per update) before the update, so that the directions
+            // the updates have not reached yet shrink with it.
+            let tau = (sy / sbs).max(SELF_SCALING_FLOOR);
+            let inv = 1.0 / tau;
+            for v in self.hinv.iter_mut() {
+                *v *= inv;
+            }
+            for v in self.bp[..n].iter_mut() {
+                *v *= tau;
+            }
+            sbs *= tau;
         }
         let theta = if sy >= 0.2 * sbs {
             1.0

@@ -1100,13 +1100,16 @@ pub fn solve_grasp(model: &Model, spec: &GraspSpec, q0: &[f64]) -> Result<GraspR
 }
 
 /// SQP options for grasps: the defaults with a KKT tolerance of 1e-4 (the objective is of order
-/// 0.01 to 1), a feasibility tolerance of a micrometre and at
-/// most 150 iterations.
+/// 0.01 to 1), a feasibility tolerance of a micrometre, at most 150 iterations and the
+/// self-scaled BFGS update ([`SqpOptions::self_scaling`]: the grasp starts from a scaled
+/// identity, and without it the 40 mm power grasp of the P5F hand takes 128 iterations, 100 of
+/// them down one valley with steps of a hundredth of a radian; with it 38).
 pub fn grasp_sqp_options() -> SqpOptions {
     SqpOptions {
         max_iterations: 150,
         opt_tol: 1e-4,
         feas_tol: 1e-6,
+        self_scaling: true,
         ..SqpOptions::default()
     }
 }

@@ -1307,3 +1307,41 @@ fn the_elastic_qp_over_the_selected_slacks_takes_the_same_steps() {
     assert_eq!(r.status, SqpStatus::Unreachable, "{r:?}");
     assert!(r.elastic && last < 8 + 4, "{last} variables");
 }
+
+#[test]
+fn the_self_scaled_update_takes_a_long_arm_to_the_same_optima_sooner() {
+    // A 24-link arm reaching four targets from straight: many more variables than rows, a
+    // null space where the scaled identity is too stiff. The self-scaled update reaches the
+    // same optima in fewer iterations in total.
+    let mut plain = 0;
+    let mut scaled = 0;
+    for target in [[2.0, 3.0], [1.0, -2.0], [-3.0, 1.0], [0.5, 0.5]] {
+        let mut arm = Arm::new(24);
+        arm.target = target;
+        let mut run = |self_scaling: bool| {
+            let options = SqpOptions {
+                self_scaling,
+                ..SqpOptions::default()
+            };
+            let mut solver = SqpSolver::for_problem(&arm, options);
+            let mut x = vec![0.0; 24];
+            let r = solver.solve(&mut arm, &mut x, SqpStart::Cold);
+            assert_eq!(r.status, SqpStatus::Converged, "{target:?}: {r:?}");
+            assert_kkt(&mut arm, &solver, &x, 1e-5);
+            r
+        };
+        let (a, b) = (run(false), run(true));
+        assert!(
+            (a.objective - b.objective).abs() < 1e-8 * (1.0 + a.objective),
+            "{target:?}: {} vs {}",
+            a.objective,
+            b.objective
+        );
+        plain += a.iterations;
+        scaled += b.iterations;
+    }
+    assert!(
+        5 * scaled < 4 * plain,
+        "{scaled} against {plain} iterations"
+    );
+}
