@@ -1133,10 +1133,11 @@ fn progress_callback_can_cancel_with_the_best_iterate() {
 
 /// The planar [`Arm`] with a steep separable wall `(q_i / L)^20` near each joint limit added to
 /// its objective, with or without telling the solver the walls' curvature
-/// ([`NlpProblem::known_curvature`]).
+/// ([`NlpProblem::known_curvature`]), and with or without an initial diagonal.
 struct WalledArm {
     arm: Arm,
     known: bool,
+    diagonal: bool,
 }
 
 const WALL_POWER: i32 = 20;
@@ -1173,7 +1174,7 @@ impl NlpProblem for WalledArm {
     fn initial_hessian_diagonal(&mut self, _x: &[f64], diag: &mut [f64]) -> bool {
         // The curvature of 0.5 |q - q_N|^2.
         diag.fill(1.0);
-        true
+        self.diagonal
     }
     fn known_curvature(&mut self, x: &[f64], diag: &mut [f64]) -> bool {
         if !self.known {
@@ -1196,7 +1197,11 @@ fn known_curvature_of_the_walls_reaches_the_same_optimum_in_fewer_iterations() {
         let mut arm = Arm::new(n);
         // Close to the base: the arm curls up, its joints well into their walls.
         arm.target = [0.6, 0.9];
-        let mut p = WalledArm { arm, known };
+        let mut p = WalledArm {
+            arm,
+            known,
+            diagonal: true,
+        };
         let mut solver = SqpSolver::for_problem(&p, tight());
         let mut x = vec![0.0; n];
         let r = solver.solve(&mut p, &mut x, SqpStart::Cold);
@@ -1225,6 +1230,38 @@ fn known_curvature_of_the_walls_reaches_the_same_optimum_in_fewer_iterations() {
         iterations[1],
         iterations[0]
     );
+}
+
+#[test]
+fn without_an_initial_diagonal_the_known_curvature_is_the_first_matrix() {
+    // The walled arm of the test above, its problem giving the walls' curvature but no
+    // initial diagonal: the known curvature starts the structured matrix, and the solve
+    // reaches the optimum of the plain solve.
+    let n = 4;
+    let mut optima = Vec::new();
+    for (known, diagonal) in [(false, true), (true, false)] {
+        let mut arm = Arm::new(n);
+        arm.target = [0.6, 0.9];
+        let mut p = WalledArm {
+            arm,
+            known,
+            diagonal,
+        };
+        let mut solver = SqpSolver::for_problem(&p, tight());
+        let mut x = vec![0.0; n];
+        let r = solver.solve(&mut p, &mut x, SqpStart::Cold);
+        assert_eq!(r.status, SqpStatus::Converged, "{r:?}");
+        assert_kkt(&mut p, &solver, &x, 1e-7);
+        optima.push((r.objective, x));
+    }
+    let ((f0, x0), (f1, x1)) = (&optima[0], &optima[1]);
+    assert!((f0 - f1).abs() <= 1e-9 * (1.0 + f0.abs()), "{f0} vs {f1}");
+    let gap = x0
+        .iter()
+        .zip(x1)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(gap <= 1e-5, "postures {gap:e} apart");
 }
 
 /// Solves `p` from `x0` with the elastic QP over the selected slacks and over every slack:

@@ -20,6 +20,13 @@ fn posture(m: &Model, rng: &mut Lcg) -> Vec<f64> {
         .collect()
 }
 
+/// Random DOF weights in [0.5, 2], zero for the six root DOF.
+fn dof_weights(m: &Model, rng: &mut Lcg) -> Vec<f64> {
+    (0..m.nv())
+        .map(|i| if i < 6 { 0.0 } else { rng.range(0.5, 2.0) })
+        .collect()
+}
+
 /// Checks `grad` against central differences of `f` at `q` for every DOF.
 fn check_gradient(name: &str, q: &[f64], grad: &[f64], mut f: impl FnMut(&[f64]) -> f64, tol: f64) {
     let h = 1e-6;
@@ -77,9 +84,7 @@ fn limit_penalty_second_derivative_equals_central_differences() {
 fn separable_curvature_is_the_convex_part_of_the_diagonal_hessian() {
     let m = human_p50m();
     let mut rng = Lcg::new(3);
-    let w: Vec<f64> = (0..m.nv())
-        .map(|i| if i < 6 { 0.0 } else { rng.range(0.5, 2.0) })
-        .collect();
+    let w = dof_weights(&m, &mut rng);
     let (sj, sd) = (0.7, 1.3);
     // The joint displacement's curvature is 2 w / R^2 everywhere; the discomfort's by
     // differences of its gradient, which is checked against its values above.
@@ -127,9 +132,7 @@ fn separable_curvature_is_the_convex_part_of_the_diagonal_hessian() {
 fn displacement_and_discomfort_gradients() {
     let m = human_p50m();
     let mut rng = Lcg::new(1);
-    let w: Vec<f64> = (0..m.nv())
-        .map(|i| if i < 6 { 0.0 } else { rng.range(0.5, 2.0) })
-        .collect();
+    let w = dof_weights(&m, &mut rng);
     for _ in 0..3 {
         let mut q = posture(&m, &mut rng);
         // Put a few joints near their limits, where the discomfort penalty is steep.
