@@ -99,17 +99,17 @@ fn at(m: &Model, d: &Data, name: &str) -> (PointRef, DVec3) {
     )
 }
 
-#[test]
-fn solutions_with_active_self_collision_satisfy_kkt() {
-    // Heels, head top and left palm pinned; the right palm reaches into the chest or the belly:
-    // the arm meets the trunk spheres, so self-collision inequalities are active.
+/// The right palm into the chest and into the belly with `pins` held where they stand and
+/// collision pairs constrained from `margin_m` at the start: each solve converges to a KKT
+/// point with an inequality (a self-collision pair) active.
+fn assert_palm_into_trunk_kkt(pins: &[&str], margin_m: f64) {
     let model = Arc::new(human_p50m());
     let m = &*model;
     let mut d = Data::new(m);
     forward_kinematics(m, &mut d, &m.neutral).expect("fk");
     for target in [DVec3::new(0.12, 0.0, 1.21), DVec3::new(0.12, 0.05, 1.08)] {
         let mut p = PostureProblem::new(model.clone());
-        for pin in ["l_heel", "r_heel", "head_top", "l_palm"] {
+        for pin in pins {
             let (point, target) = at(m, &d, pin);
             p.constraints.push(PostureConstraint::Target {
                 point,
@@ -123,7 +123,7 @@ fn solutions_with_active_self_collision_satisfy_kkt() {
             target,
             priority: Priority::Soft,
         });
-        p.options.collision_margin_m = 0.1;
+        p.options.collision_margin_m = margin_m;
         let (sol, mut problem) = solve_posture(p, &m.neutral, SqpOptions::default());
         assert_eq!(sol.report.status, SqpStatus::Converged, "{:?}", sol.report);
         let active = sol.multipliers.ineq.iter().filter(|&&l| l > 0.0).count();
@@ -138,42 +138,18 @@ fn solutions_with_active_self_collision_satisfy_kkt() {
 }
 
 #[test]
+fn solutions_with_active_self_collision_satisfy_kkt() {
+    // Heels, head top and left palm pinned; the right palm reaches into the chest or the belly:
+    // the arm meets the trunk spheres, so self-collision inequalities are active.
+    assert_palm_into_trunk_kkt(&["l_heel", "r_heel", "head_top", "l_palm"], 0.1);
+}
+
+#[test]
 fn solutions_after_the_hand_crossed_the_trunk_satisfy_kkt() {
-    // The right palm into the chest and the belly with no pair constrained at the start
-    // (margin 0): the first solution passes the arm through the trunk, the pairs it crosses
-    // are required, and the later solves start from the last solution with its quasi-Newton
-    // matrix. They must end at KKT points with those pairs active (a solution that still
-    // crosses a pair is not Converged).
-    let model = Arc::new(human_p50m());
-    let m = &*model;
-    let mut d = Data::new(m);
-    forward_kinematics(m, &mut d, &m.neutral).expect("fk");
-    for target in [DVec3::new(0.12, 0.0, 1.21), DVec3::new(0.12, 0.05, 1.08)] {
-        let mut p = PostureProblem::new(model.clone());
-        for pin in ["l_heel", "r_heel"] {
-            let (point, target) = at(m, &d, pin);
-            p.constraints.push(PostureConstraint::Target {
-                point,
-                target,
-                priority: Priority::Hard,
-            });
-        }
-        let (hand, _) = at(m, &d, "r_palm");
-        p.constraints.push(PostureConstraint::Target {
-            point: hand,
-            target,
-            priority: Priority::Soft,
-        });
-        p.options.collision_margin_m = 0.0;
-        let (sol, mut problem) = solve_posture(p, &m.neutral, SqpOptions::default());
-        assert_eq!(sol.report.status, SqpStatus::Converged, "{:?}", sol.report);
-        let active = sol.multipliers.ineq.iter().filter(|&&l| l > 0.0).count();
-        assert!(active > 0, "{target}: no required pair is active");
-        let [st, pr, du, co] = kkt_errors(&mut problem, &sol);
-        assert!(
-            st < 1e-6 && pr < 1e-8 && du == 0.0 && co < 1e-8,
-            "{target}: stationarity {st:.1e}, primal {pr:.1e}, dual {du:.1e}, \
-             complementarity {co:.1e}"
-        );
-    }
+    // Only the heels pinned and no pair constrained at the start (margin 0): the first
+    // solution passes the arm through the trunk, the pairs it crosses are required, and the
+    // later solves start from the last solution with its quasi-Newton matrix. They must end
+    // at KKT points with those pairs active (a solution that still crosses a pair is not
+    // Converged).
+    assert_palm_into_trunk_kkt(&["l_heel", "r_heel"], 0.0);
 }
